@@ -1,0 +1,1 @@
+"""Reference learners of ot-bench (imported as ``ot_bench.baselines``)."""

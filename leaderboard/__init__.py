@@ -1,0 +1,1 @@
+"""The ot-bench leaderboard (imported as ``ot_bench.leaderboard``)."""

@@ -1,0 +1,155 @@
+"""The ``ot-bench`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .io import atomic_write
+from .registry import UnknownNameError, make, resolve, worlds
+
+
+class UsageError(Exception):
+    """Bad input from the command line: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage dump
+        raise UsageError(f"{self.prog}: error: {message}")
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"invalid seed {text!r}: use a non-negative integer")
+    return value
+
+
+def _gif_path(text: str) -> Path:
+    path = Path(text)
+    if path.suffix.lower() != ".gif":
+        raise argparse.ArgumentTypeError(f"invalid --gif path {text!r}: the file name must end in .gif")
+    if not path.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"invalid --gif path {text!r}: folder {str(path.parent)!r} does not exist")
+    return path
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="ot-bench", description="Benchmark environments for hierarchical RL with option templates.")
+    parser.add_argument("--version", action="version", version=f"ot-bench {__version__}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+
+    listing = commands.add_parser("list", help="environments, tasks, hierarchy levels and their templates")
+    listing.add_argument("world", nargs="?", help="only this world (e.g. craft)")
+    listing.add_argument("--json", action="store_true", help="print machine-readable JSON")
+
+    demo = commands.add_parser("demo", help="run the scripted expert on a task and show the episode")
+    demo.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/get-gold (see `ot-bench list`)")
+    demo.add_argument("--seed", type=_seed, default=0, help="world seed (default 0)")
+    demo.add_argument("--level", type=int, help="act at this hierarchy level, with its option templates")
+    demo.add_argument("--gif", type=_gif_path, metavar="PATH", help="also save the episode as an animated GIF")
+    demo.add_argument("--quiet", action="store_true", help="print only the summary line")
+    return parser
+
+
+def cmd_list(args: argparse.Namespace) -> None:
+    chosen = [w for w in worlds() if args.world in (None, w.name)]
+    if not chosen:
+        raise UnknownNameError(f"unknown world {args.world!r}; valid worlds: {', '.join(w.name for w in worlds())}")
+    if args.json:
+        print(json.dumps({w.name: {t: _task_record(w, t) for t in w.tasks} for w in chosen}, indent=2))
+        return
+    for world in chosen:
+        print(f"{world.name}: {world.description}")
+        for task in world.tasks:
+            record = _task_record(world, task)
+            print(f"  {world.name}/{task:<14} {record['env_id']:<34} max steps {record['max_steps']}")
+            for number, nodes in enumerate(record["hierarchy"]["levels"], start=1):
+                parts = []
+                for node in nodes:
+                    templates = ", ".join(world.template(t).name for t in node["templates"])
+                    actions = " + ".join(x for x in (f"{{{templates}}}" if templates else "", "primitives") if x)
+                    parts.append(f"{node['task']} {actions}" + (f" (d={node['horizon']})" if node["horizon"] else ""))
+                print(f"      level {number}: " + "; ".join(parts))
+
+
+def _task_record(world, task: str) -> dict:
+    return {
+        "env_id": world.env_id(task),
+        "max_steps": world.max_steps(task),
+        "hierarchy": world.hierarchy(task).to_dict(),
+    }
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    world, _ = resolve(args.task)
+    render_mode = "rgb_array" if args.gif else "ansi"
+    env = make(args.task, level=args.level, render_mode=render_mode)
+    expert = world.expert(env)
+    names = getattr(env, "action_names", None) or env.unwrapped.action_names
+    observation, _ = env.reset(seed=args.seed)
+    where = f" at level {args.level} ({env.node.task})" if args.level else ""
+    say = (lambda *a: None) if args.quiet else print
+    say(f"{args.task}{where}, seed {args.seed}: the scripted expert plays")
+    frames = [env.render()]
+    if render_mode == "ansi":
+        say(frames[0])
+    total, steps = 0.0, 0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = expert.act(observation)
+        observation, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        steps += 1
+        frames.append(env.render())
+        duration = f" ({info['duration']} steps)" if info.get("duration", 1) != 1 else ""
+        say(f"  {steps:4d}  {names[action]}{duration}" + (f"  reward {reward:g}" if reward else ""))
+    if render_mode == "ansi":
+        say(frames[-1])
+    outcome = "solved" if info.get("is_success") else ("truncated" if truncated else "ended")
+    print(f"{outcome} in {env.unwrapped.elapsed_steps} primitive steps ({steps} decisions), return {total:g}")
+    if args.gif:
+        _save_gif(frames, args.gif, fps=env.metadata.get("render_fps", 8))
+        print(f"saved {args.gif}")
+    env.close()
+    return 0 if info.get("is_success") else 1
+
+
+def _save_gif(frames: list[np.ndarray], path: Path, fps: int) -> None:
+    from PIL import Image
+
+    images = [Image.fromarray(frame) for frame in frames]
+    with atomic_write(path) as f:
+        images[0].save(f, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command == "list":
+            cmd_list(args)
+            return 0
+        return cmd_demo(args)
+    except UsageError as error:
+        print(error, file=sys.stderr)
+        return 2
+    except ValueError as error:  # bad values found past parsing: an unknown task, a level out of range, ...
+        print(f"ot-bench: error: {error}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""Task hierarchies: which options each level of a task learns with, and how it discounts them.
+
+A hierarchy is a tree of tasks.  Each node learns its task with the option
+templates of its subtasks (and, where allowed, the primitive actions);
+level 1 is the root, level ``k + 1`` the subtasks of level ``k``.  Learning
+top-down goes from level 1 down, each level with templates in place of the
+levels below; bottom-up goes the other way.  Discounts follow the seed's
+A.2.3: ``gamma`` per primitive step and ``gamma ** horizon`` per template,
+``horizon`` being the expected horizon ``d`` of the node's task.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Node:
+    """One task of a hierarchy and what it learns with."""
+
+    task: str
+    subtasks: tuple[str, ...]  # the tasks its option templates stand in for, in action order
+    primitives: bool
+    horizon: int | None  # expected horizon d; None where the node has no templates
+    gamma: float
+
+    @property
+    def template_gamma(self) -> float | None:
+        """The discount of one template step, ``gamma ** horizon``."""
+        return None if self.horizon is None else self.gamma**self.horizon
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "task": self.task,
+            "templates": list(self.subtasks),
+            "primitives": self.primitives,
+            "horizon": self.horizon,
+            "gamma": self.gamma,
+            "template_gamma": self.template_gamma,
+        }
+
+
+@dataclass(frozen=True)
+class Hierarchy:
+    """The levels of a root task, each a tuple of nodes (level 1 holds the root alone)."""
+
+    world: str
+    root: str
+    levels: tuple[tuple[Node, ...], ...]
+
+    @classmethod
+    def build(cls, world: str, root: str, node: Callable[[str], Node]) -> Hierarchy:
+        """Read the levels off the tree under ``root``; ``node(task)`` describes one task.
+
+        A subtask that recurs is learned once, at the deepest level it occurs.
+        """
+        depth: dict[str, int] = {}
+
+        def visit(task: str, level: int) -> None:
+            depth[task] = max(depth.get(task, 0), level)
+            for subtask in node(task).subtasks:
+                visit(subtask, level + 1)
+
+        visit(root, 1)
+        levels = tuple(
+            tuple(node(task) for task, d in depth.items() if d == level) for level in range(1, max(depth.values()) + 1)
+        )
+        return cls(world, root, levels)
+
+    def level(self, number: int) -> tuple[Node, ...]:
+        if not isinstance(number, int) or not 1 <= number <= len(self.levels):
+            raise ValueError(f"{self.world}/{self.root} has no level {number!r}; valid levels: 1 to {len(self.levels)}")
+        return self.levels[number - 1]
+
+    def node(self, task: str) -> Node:
+        for nodes in self.levels:
+            for node in nodes:
+                if node.task == task:
+                    return node
+        raise ValueError(
+            f"{task!r} is not in the hierarchy of {self.world}/{self.root}; it holds {', '.join(self.tasks)}"
+        )
+
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        return tuple(node.task for nodes in self.levels for node in nodes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "world": self.world,
+            "root": self.root,
+            "levels": [[node.to_dict() for node in nodes] for nodes in self.levels],
+        }

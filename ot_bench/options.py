@@ -1,0 +1,195 @@
+"""Options: the choices of an agent that acts over time steps of different lengths (an SMDP).
+
+An option is a primitive action, an *option template* (a stand-in for a
+subtask not learned yet) or a *learned option* (a policy that replaced a
+template).  Each one runs as a generator: it yields what to do next, a
+primitive action or a :class:`Grant`, and receives the observation after each
+step, until it ends.  One driver (:func:`run_option`) executes any of them, so
+a learned policy drops in wherever a template stood.
+
+Options read the true state through the *world*: the unwrapped environment
+(``env.unwrapped``).  A world used with options provides:
+
+* ``task_name``: the name of its task inside its world;
+* ``elapsed_steps``: primitive steps since ``reset`` (0 right after it);
+* ``instant_step(outcome)``: spend one step receiving ``outcome`` (``None``:
+  spend it doing nothing), returning the ``step`` five-tuple.  Instant
+  templates act through it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Generator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+
+Predicate = Callable[[Any], bool]  # over the world (env.unwrapped)
+Policy = Callable[[Any], int]  # observation -> index of a choice
+Execution = Generator[Any, Any, None]  # yields actions or Grants, receives observations
+
+
+def always(world: Any) -> bool:
+    return True
+
+
+@dataclass(frozen=True)
+class Grant:
+    """A step in which the world hands over ``outcome`` (``None``: a step of doing nothing)."""
+
+    outcome: Any = None
+
+
+class Option(ABC):
+    """One choice of an SMDP agent."""
+
+    name: str
+
+    def precondition(self, world: Any) -> bool:
+        """Whether the option may start now."""
+        return True
+
+    @abstractmethod
+    def execute(self, world: Any, observation: Any) -> Execution:
+        """Yield primitive actions or :class:`Grant` s until the option ends; each yield returns an observation."""
+
+
+@dataclass(frozen=True)
+class Primitive(Option):
+    """A primitive action of the world, as a one-step option."""
+
+    action: Any
+    name: str
+
+    def execute(self, world: Any, observation: Any) -> Execution:
+        yield self.action
+
+
+@dataclass(frozen=True)
+class OptionTemplate(Option):
+    """A named stand-in for a subtask: its precondition, its termination condition and its timeout.
+
+    The termination condition is the subtask's success; it ends a closed-loop
+    template and, once a learned policy replaces the template
+    (:meth:`replace_with`), that policy's option.  ``timeout`` is in primitive
+    steps.
+    """
+
+    name: str
+    termination: Predicate
+    timeout: int
+    can_start: Predicate = field(default=always, kw_only=True)
+
+    def precondition(self, world: Any) -> bool:
+        return self.can_start(world)
+
+    def replace_with(self, policy: Policy, choices: Sequence[Option]) -> LearnedOption:
+        """The learned option that takes this template's place: ``policy`` chooses among ``choices``."""
+        return LearnedOption(
+            self.name, self.termination, self.timeout, policy, tuple(choices), can_start=self.can_start
+        )
+
+
+@dataclass(frozen=True)
+class InstantTemplate(OptionTemplate):
+    """A template the world carries out at once: one step in which it grants ``outcome`` (Craft's "give wood")."""
+
+    outcome: Any
+
+    def execute(self, world: Any, observation: Any) -> Execution:
+        yield Grant(self.outcome)
+
+
+@dataclass(frozen=True)
+class ClosedLoopTemplate(OptionTemplate):
+    """A template run by a scripted controller on the true state until it terminates or times out."""
+
+    controller: Callable[[Any], Any]  # world -> primitive action
+
+    def execute(self, world: Any, observation: Any) -> Execution:
+        for _ in range(self.timeout):
+            yield self.controller(world)
+            if self.termination(world):
+                return
+
+
+@dataclass(frozen=True)
+class LearnedOption(OptionTemplate):
+    """A learned policy in a template's place: it picks among ``choices`` until the termination or the timeout.
+
+    A chosen sub-option runs to its own end before the policy chooses again, so
+    the timeout is checked between choices.
+    """
+
+    policy: Policy
+    choices: tuple[Option, ...]
+
+    def execute(self, world: Any, observation: Any) -> Execution:
+        elapsed = 0
+        while elapsed < self.timeout:
+            choice = self.choices[int(self.policy(observation))]
+            execution = choice.execute(world, observation) if choice.precondition(world) else _idle()
+            try:
+                command = next(execution)
+                while True:
+                    observation = yield command
+                    elapsed += 1
+                    command = execution.send(observation)
+            except StopIteration:
+                pass
+            if self.termination(world):
+                return
+
+
+def _idle() -> Execution:
+    yield Grant(None)
+
+
+@dataclass
+class OptionResult:
+    """What one option did: the ``step`` five-tuple summed over its primitive steps, and how many it took."""
+
+    observation: Any
+    reward: float
+    terminated: bool
+    truncated: bool
+    info: dict
+    duration: int
+
+
+def run_option(option: Option, env: gym.Env, observation: Any) -> OptionResult:
+    """Run ``option`` on ``env`` from ``observation`` until it ends or the episode does.
+
+    The reward is the undiscounted sum over the option's primitive steps; the
+    observation is the one at its end.  An option whose precondition does not
+    hold is not started: the step becomes one step of doing nothing (see
+    :class:`Grant`), with ``info["precondition_failed"] = True``.
+    """
+    world = env.unwrapped
+    failed = not option.precondition(world)
+    execution = _idle() if failed else option.execute(world, observation)
+    reward, duration = 0.0, 0
+    terminated = truncated = False
+    info: dict = {}
+    try:
+        command = next(execution)
+        while True:
+            if isinstance(command, Grant):
+                observation, r, terminated, truncated, info = world.instant_step(command.outcome)
+            else:
+                observation, r, terminated, truncated, info = env.step(command)
+            reward += float(r)
+            duration += 1
+            if terminated or truncated:
+                break
+            command = execution.send(observation)
+    except StopIteration:
+        pass
+    finally:
+        execution.close()
+    if duration == 0:
+        raise RuntimeError(f"option {option.name!r} ended without taking a step")
+    info = {**info, "precondition_failed": failed}
+    return OptionResult(observation, reward, terminated, truncated, info, duration)

@@ -1,0 +1,70 @@
+"""The worlds of ot-bench and their tasks, by the names users type (``craft/get-gold``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+
+from .hierarchy import Hierarchy
+from .options import OptionTemplate
+
+
+class UnknownNameError(ValueError):
+    """A task, world or level that does not exist; the message lists the valid ones."""
+
+
+@dataclass(frozen=True)
+class World:
+    """What a world registers: its tasks, their env ids, hierarchies, templates and scripted expert."""
+
+    name: str
+    description: str
+    tasks: tuple[str, ...]
+    env_id: Callable[[str], str]  # task -> Gymnasium id
+    hierarchy: Callable[[str], Hierarchy]  # root task -> its hierarchy
+    template: Callable[[str], OptionTemplate]  # task -> the template that stands in for it
+    max_steps: Callable[[str], int]  # task -> episode step limit
+    expert: Callable[[gym.Env], Any]  # env (raw, or an OptionTemplateWrapper over it) -> policy with act(obs)
+
+
+_WORLDS: dict[str, World] = {}
+
+
+def register_world(world: World) -> None:
+    _WORLDS[world.name] = world
+
+
+def worlds() -> tuple[World, ...]:
+    return tuple(_WORLDS.values())
+
+
+def task_ids() -> tuple[str, ...]:
+    return tuple(f"{world.name}/{task}" for world in _WORLDS.values() for task in world.tasks)
+
+
+def resolve(task_id: str) -> tuple[World, str]:
+    """``"craft/get-gold"`` -> (the Craft world, ``"get-gold"``); an unknown id lists the valid ones."""
+    world_name, _, task = str(task_id).partition("/")
+    world = _WORLDS.get(world_name)
+    if world is None or task not in world.tasks:
+        raise UnknownNameError(f"unknown task {task_id!r}; valid tasks: {', '.join(task_ids())}")
+    return world, task
+
+
+def make(task_id: str, level: int | None = None, **kwargs: Any) -> gym.Env:
+    """The env of ``task_id`` (``gymnasium.make`` of its id), or with ``level`` the option-template SMDP of that level.
+
+    A level's env is the env of its task (the level's first node; for another
+    node of that level, make the node's own task env and wrap it with
+    :class:`~ot_bench.wrappers.OptionTemplateWrapper`).
+    """
+    world, task = resolve(task_id)
+    if level is None:
+        return gym.make(world.env_id(task), **kwargs)
+    from .wrappers import OptionTemplateWrapper  # wrappers resolve task ids through this module
+
+    node = world.hierarchy(task).level(level)[0]
+    return OptionTemplateWrapper(gym.make(world.env_id(node.task), **kwargs), task_id, level)

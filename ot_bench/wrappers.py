@@ -1,0 +1,152 @@
+"""The option-template SMDP of one hierarchy level, and composition of learned levels into one agent."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import gymnasium as gym
+from gymnasium import spaces
+
+from .hierarchy import Hierarchy, Node
+from .options import Grant, LearnedOption, Option, Policy, Primitive, run_option
+from .registry import resolve
+from .validation import discrete_action
+
+
+def primitive_options(env: gym.Env) -> list[Primitive]:
+    """The primitive actions of a ``Discrete`` env as options, named by the world's ``action_names`` if it has them."""
+    space = env.action_space
+    if not isinstance(space, spaces.Discrete):
+        raise TypeError(f"option templates need a Discrete primitive action space, got {space}")
+    names = getattr(env.unwrapped, "action_names", None) or [str(a) for a in range(space.n)]
+    return [Primitive(int(space.start) + a, names[a]) for a in range(space.n)]
+
+
+class OptionTemplateWrapper(gym.Wrapper):
+    """The SMDP of one level of a task's hierarchy, over a world env of that level's task.
+
+    ``env`` is the env of a task at ``level`` of the hierarchy of ``task``
+    (``"craft/get-gold"``, level 2 -> a ``craft/make-bridge`` env).  Actions are
+    ``Discrete(templates + primitives)``: first the level's option templates in
+    the hierarchy's order, then the primitive actions (when the level allows
+    them).  One step runs the chosen option to its end (termination, timeout,
+    or the episode's end) and returns the observation at that moment, the
+    undiscounted sum of the rewards of its primitive steps, and in ``info``:
+
+    * ``duration``: primitive steps taken; ``option``: the option's name;
+    * ``discount``: what a learner discounts this transition by, ``gamma`` for a
+      primitive and ``gamma ** d`` for a template (seed A.2.3);
+    * ``precondition_failed``: True when the chosen template could not start;
+      the step was then one step of doing nothing (the world unchanged, one
+      step of the episode's budget spent, reward as the world gives it).
+
+    :meth:`replace` puts a learned option in a template's place.
+    """
+
+    def __init__(self, env: gym.Env, task: str, level: int) -> None:
+        super().__init__(env)
+        self.world_spec, root = resolve(task)
+        self.hierarchy: Hierarchy = self.world_spec.hierarchy(root)
+        own_task = getattr(env.unwrapped, "task_name", None)
+        nodes = self.hierarchy.level(level)
+        matches = [node for node in nodes if node.task == own_task]
+        if not matches:
+            raise ValueError(
+                f"level {level} of {task} learns {', '.join(n.task for n in nodes)}, but env is a {own_task!r} env"
+            )
+        self.level = level
+        self.node: Node = matches[0]
+        self.options: list[Option] = [self.world_spec.template(subtask) for subtask in self.node.subtasks]
+        self.n_templates = len(self.options)
+        if self.node.primitives:
+            self.options += primitive_options(env)
+        self.action_space = spaces.Discrete(len(self.options))
+        self.action_names = tuple(option.name for option in self.options)
+        self._observation = None
+
+    def replace(self, subtask: str, option: Option) -> None:
+        """Use ``option`` (typically a :class:`LearnedOption`) where the template for ``subtask`` stood."""
+        if subtask not in self.node.subtasks:
+            raise ValueError(
+                f"{self.node.task} has no template for {subtask!r}; its templates stand for {self.node.subtasks}"
+            )
+        self.options[self.node.subtasks.index(subtask)] = option
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict]:
+        self._observation, info = self.env.reset(**kwargs)
+        return self._observation, info
+
+    def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
+        index = discrete_action(action, self.action_space, self.action_names)
+        if self._observation is None:
+            raise RuntimeError("call reset() before step()")
+        result = run_option(self.options[index], self.env, self._observation)
+        is_template = index < self.n_templates
+        discount = self.node.template_gamma if is_template else self.node.gamma
+        info = {**result.info, "duration": result.duration, "option": self.options[index].name, "discount": discount}
+        self._observation = None if result.terminated or result.truncated else result.observation
+        return result.observation, result.reward, result.terminated, result.truncated, info
+
+
+def compose(task: str, policies: Mapping[str, Policy], env: gym.Env) -> LearnedOption:
+    """The agent for ``task`` built from learned level policies, each in the place of its template.
+
+    ``policies`` maps each task of the hierarchy to a policy over that node's
+    actions (its templates, then the primitives of ``env``).  Where a subtask
+    has no policy its template stays, so a partly learned hierarchy composes
+    too; with every task learned the agent acts with primitive actions only.
+    """
+    world, root = resolve(task)
+    hierarchy = world.hierarchy(root)
+    primitives = primitive_options(env)
+    if root not in policies:
+        raise ValueError(f"no policy for the root task {root!r}; policies given for {', '.join(policies) or 'nothing'}")
+
+    def build(name: str) -> Option:
+        if name not in policies:
+            return world.template(name)
+        node = hierarchy.node(name)
+        choices = [build(subtask) for subtask in node.subtasks] + (primitives if node.primitives else [])
+        return world.template(name).replace_with(policies[name], choices)
+
+    return build(root)
+
+
+class OptionPolicy:
+    """Acts on a raw env one primitive action at a time by running ``option`` (for example a composed agent).
+
+    The option restarts at every episode start (the world's ``elapsed_steps``
+    is 0) and whenever it ends.  It must act through primitive actions only:
+    a template the world would have to grant raises an error naming it.
+    """
+
+    def __init__(self, option: Option, env: gym.Env) -> None:
+        self.option, self.world = option, env.unwrapped
+        self._execution = None
+
+    def act(self, observation: Any) -> Any:
+        if self._execution is None or self.world.elapsed_steps == 0:
+            return self._start(observation)
+        try:
+            return self._checked(self._execution.send(observation))
+        except StopIteration:
+            return self._start(observation)
+
+    def predict(
+        self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
+    ) -> tuple[Any, None]:
+        """stable-baselines3's signature, for tools that expect it."""
+        return self.act(observation), None
+
+    def _start(self, observation: Any) -> Any:
+        self._execution = self.option.execute(self.world, observation)
+        return self._checked(next(self._execution))
+
+    def _checked(self, command: Any) -> Any:
+        if isinstance(command, Grant):
+            raise RuntimeError(
+                f"{self.option.name!r} still holds a template the world must grant ({command.outcome!r}): "
+                "replace it by a learned option to act on the raw environment"
+            )
+        return command
