@@ -12,7 +12,7 @@ import numpy as np
 
 from . import __version__
 from .io import atomic_write
-from .registry import UnknownNameError, make, resolve, worlds
+from .registry import UnknownNameError, World, make, resolve, worlds
 
 
 class UsageError(Exception):
@@ -50,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     listing = commands.add_parser("list", help="environments, tasks, hierarchy levels and their templates")
     listing.add_argument("world", nargs="?", help="only this world (e.g. craft)")
-    listing.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    style = listing.add_mutually_exclusive_group()
+    style.add_argument("--json", action="store_true", help="print machine-readable JSON")
+    style.add_argument("--markdown", action="store_true", help="print a Markdown table (the README's)")
 
     demo = commands.add_parser("demo", help="run the scripted expert on a task and show the episode")
     demo.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/get-gold (see `ot-bench list`)")
@@ -68,21 +70,34 @@ def cmd_list(args: argparse.Namespace) -> None:
     if args.json:
         print(json.dumps({w.name: {t: _task_record(w, t) for t in w.tasks} for w in chosen}, indent=2))
         return
+    if args.markdown:
+        print("| Task | Gymnasium id | Max steps | Hierarchy levels: the options each level learns with |")
+        print("|---|---|---|---|")
     for world in chosen:
-        print(f"{world.name}: {world.description}")
+        if not args.markdown:
+            print(f"{world.name}: {world.description}")
         for task in world.tasks:
             record = _task_record(world, task)
+            levels = [_describe_level(world, nodes) for nodes in record["hierarchy"]["levels"]]
+            if args.markdown:
+                cells = "<br>".join(f"{n}. {level}" for n, level in enumerate(levels, start=1))
+                print(f"| `{world.name}/{task}` | `{record['env_id']}` | {record['max_steps']} | {cells} |")
+                continue
             print(f"  {world.name}/{task:<14} {record['env_id']:<34} max steps {record['max_steps']}")
-            for number, nodes in enumerate(record["hierarchy"]["levels"], start=1):
-                parts = []
-                for node in nodes:
-                    templates = ", ".join(world.template(t).name for t in node["templates"])
-                    actions = " + ".join(x for x in (f"{{{templates}}}" if templates else "", "primitives") if x)
-                    parts.append(f"{node['task']} {actions}" + (f" (d={node['horizon']})" if node["horizon"] else ""))
-                print(f"      level {number}: " + "; ".join(parts))
+            for number, level in enumerate(levels, start=1):
+                print(f"      level {number}: {level}")
 
 
-def _task_record(world, task: str) -> dict:
+def _describe_level(world: World, nodes: list[dict]) -> str:
+    parts = []
+    for node in nodes:
+        templates = ", ".join(world.template(t).name for t in node["templates"])
+        actions = " + ".join(x for x in (f"{{{templates}}}" if templates else "", "primitives") if x)
+        parts.append(f"{node['task']} {actions}" + (f" (d={node['horizon']})" if node["horizon"] else ""))
+    return "; ".join(parts)
+
+
+def _task_record(world: World, task: str) -> dict:
     return {
         "env_id": world.env_id(task),
         "max_steps": world.max_steps(task),

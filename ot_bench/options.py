@@ -37,9 +37,10 @@ def always(world: Any) -> bool:
 
 @dataclass(frozen=True)
 class Grant:
-    """A step in which the world hands over ``outcome`` (``None``: a step of doing nothing)."""
+    """A step in which the world hands over ``outcome`` (``None``: a step of doing nothing), asked for by ``source``."""
 
     outcome: Any = None
+    source: str = ""
 
 
 class Option(ABC):
@@ -99,7 +100,7 @@ class InstantTemplate(OptionTemplate):
     outcome: Any
 
     def execute(self, world: Any, observation: Any) -> Execution:
-        yield Grant(self.outcome)
+        yield Grant(self.outcome, self.name)
 
 
 @dataclass(frozen=True)
@@ -130,7 +131,7 @@ class LearnedOption(OptionTemplate):
         elapsed = 0
         while elapsed < self.timeout:
             choice = self.choices[int(self.policy(observation))]
-            execution = choice.execute(world, observation) if choice.precondition(world) else _idle()
+            execution = choice.execute(world, observation) if choice.precondition(world) else _idle(choice.name)
             try:
                 command = next(execution)
                 while True:
@@ -143,8 +144,8 @@ class LearnedOption(OptionTemplate):
                 return
 
 
-def _idle() -> Execution:
-    yield Grant(None)
+def _idle(source: str) -> Execution:
+    yield Grant(None, source)
 
 
 @dataclass
@@ -169,7 +170,7 @@ def run_option(option: Option, env: gym.Env, observation: Any) -> OptionResult:
     """
     world = env.unwrapped
     failed = not option.precondition(world)
-    execution = _idle() if failed else option.execute(world, observation)
+    execution = _idle(option.name) if failed else option.execute(world, observation)
     reward, duration = 0.0, 0
     terminated = truncated = False
     info: dict = {}

@@ -146,7 +146,7 @@ class OptionPolicy:
     def _checked(self, command: Any) -> Any:
         if isinstance(command, Grant):
             raise RuntimeError(
-                f"{self.option.name!r} still holds a template the world must grant ({command.outcome!r}): "
-                "replace it by a learned option to act on the raw environment"
+                f"{self.option.name!r} reached {command.source!r}, a template only the world can carry out "
+                f"(it grants {command.outcome!r}): replace it by a learned option to act on the raw environment"
             )
         return command

@@ -247,10 +247,12 @@ class CraftWorld:
         self.position = 0  # flat cell index of the agent
         self.facing = DOWN
         self.steps = 0
+        self.version = 0  # counts grid changes, so that observers can cache what they derive from the grid
         self._delta = (size, -size, -1, 1)  # DOWN, UP, LEFT, RIGHT on the flat grid
 
     def reset(self, grid: np.ndarray, position: int, facing: int) -> None:
         self.cells[:] = grid.tobytes()
+        self.version += 1
         self.inventory[:] = 0
         self.position = int(position)
         self.facing = int(facing)
@@ -273,12 +275,14 @@ class CraftWorld:
         if gained >= 0:
             inventory[gained] += 1
             self.cells[target] = EMPTY
+            self.version += 1
             return (gained,)
         crafted = craft(rules.recipes_at[kind], inventory)
         if not crafted:
             tool = rules.clear_tool[kind]
             if tool >= 0 and inventory[tool] > 0:
                 self.cells[target] = EMPTY
+                self.version += 1
                 if rules.tool_consumed[kind]:
                     inventory[tool] -= 1
         return crafted

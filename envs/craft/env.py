@@ -130,7 +130,7 @@ class CraftEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         world = self.world
-        return self.observer.encode_one(self._flat, world.position, world.facing, world.inventory)
+        return self.observer.encode_one(self._flat, world.position, world.facing, world.inventory, world.version)
 
     def render(self) -> np.ndarray | str | None:
         if self.render_mode == "rgb_array":

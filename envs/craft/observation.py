@@ -54,24 +54,33 @@ class Observer:
         self.map_end = self.facing_end + (size * size * channels if full_map else 0)
         self.size = self.map_end + (size * size if full_map else 0)
         self._window_offsets = np.arange(0, self.window_end, channels, dtype=np.int32)
+        self._facing_rows = np.zeros((4, self.size), dtype=np.float32)
+        self._facing_rows[np.arange(4), self.inventory_end + np.arange(4)] = 1.0
+        self._version = -1  # of the grid that _grid_onehot encodes
         self._map_offsets = np.arange(self.facing_end, self.map_end, channels, dtype=np.int32)
 
         high = np.ones(self.size, dtype=np.float32)
         high[self.window_end : self.inventory_end] = max_count
         self.space = spaces.Box(0.0, high, dtype=np.float32)
 
-    def encode_one(self, grid: np.ndarray, position: int, facing: int, inventory: np.ndarray) -> np.ndarray:
+    def encode_one(
+        self, grid: np.ndarray, position: int, facing: int, inventory: np.ndarray, version: int
+    ) -> np.ndarray:
         """The observation of one world (flat grid ``(cells,)``): :meth:`encode` without the batch axis.
 
-        A separate path because a single env steps at a few microseconds, where
-        each extra numpy call of the batched path would cost a quarter of it.
+        A separate path because a single env steps in a few microseconds, where
+        each numpy call of the batched path would cost a tenth of the step.  The
+        one-hot grid is kept between calls and rebuilt only when ``version``
+        (the engine's count of grid changes) moves on.
         """
-        out = np.zeros(self.size, dtype=np.float32)
-        out[: self.window_end] = self.onehot[grid[self.window_cells[position]]].ravel()
+        if version != self._version:
+            self._grid_onehot = self.onehot.take(grid, axis=0)
+            self._version = version
+        out = self._facing_rows[facing].copy()
+        out[: self.window_end] = self._grid_onehot.take(self.window_cells[position], axis=0).ravel()
         out[self.window_end : self.inventory_end] = inventory
-        out[self.inventory_end + facing] = 1.0
         if self.full_map:
-            out[self.facing_end : self.map_end] = self.onehot[grid].ravel()
+            out[self.facing_end : self.map_end] = self._grid_onehot.ravel()
             out[self.map_end + position] = 1.0
         return out
 
