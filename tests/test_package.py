@@ -1,5 +1,6 @@
 """Packaging: one ot_bench namespace, data files included, normal and editable installs import."""
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -29,8 +30,14 @@ def test_this_install_maps_the_folders_into_the_ot_bench_namespace():
 
 
 def test_a_built_wheel_holds_one_namespace_and_imports_from_a_normal_install(tmp_path):
+    source = tmp_path / "source"  # a copy, so that the build leaves nothing in the checkout
+    source.mkdir()
+    for name in ("setup.cfg", "pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
+    for folder in ("ot_bench", "envs", "baselines", "leaderboard"):
+        shutil.copytree(ROOT / folder, source / folder, ignore=shutil.ignore_patterns("__pycache__"))
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", tmp_path, ROOT],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", tmp_path, source],
         check=True,
         capture_output=True,
     )

@@ -55,3 +55,15 @@ def test_bad_actions_are_refused_naming_the_space(bad):
 def test_step_before_reset_is_refused():
     with pytest.raises(RuntimeError, match="reset"):
         CraftVectorEnv(2, "get-wood").step(np.zeros(2, dtype=int))
+
+
+def test_same_seed_same_batch_trajectory():
+    actions = np.random.default_rng(2).integers(0, 5, (600, 16))
+    runs = []
+    for _ in range(2):
+        vector = CraftVectorEnv(16, "get-gem")
+        trace = [vector.reset(seed=3)[0]]
+        for a in actions:
+            trace.extend(vector.step(a)[:4])
+        runs.append(trace)
+    assert all(np.array_equal(x, y) for x, y in zip(*runs, strict=True))
