@@ -23,13 +23,19 @@ class Node:
     task: str
     subtasks: tuple[str, ...]  # the tasks its option templates stand in for, in action order
     primitives: bool
-    horizon: int | None  # expected horizon d; None where the node has no templates
+    horizon: int | None  # expected horizon d of the node's task, where the world gives one
     gamma: float
 
     @property
     def template_gamma(self) -> float | None:
-        """The discount of one template step, ``gamma ** horizon``."""
-        return None if self.horizon is None else self.gamma**self.horizon
+        """The discount of one template step: ``gamma ** horizon``, or ``gamma`` where no horizon is given.
+
+        None where the node has no templates.  (Craft discounts by the expected
+        horizon, seed A.2.3; stacking and football give a discount per level.)
+        """
+        if not self.subtasks:
+            return None
+        return self.gamma if self.horizon is None else self.gamma**self.horizon
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -51,17 +57,20 @@ class Hierarchy:
     levels: tuple[tuple[Node, ...], ...]
 
     @classmethod
-    def build(cls, world: str, root: str, node: Callable[[str], Node]) -> Hierarchy:
+    def build(cls, world: str, root: str, node: Callable[[str], Node | None]) -> Hierarchy:
         """Read the levels off the tree under ``root``; ``node(task)`` describes one task.
 
-        A subtask that recurs is learned once, at the deepest level it occurs.
+        ``node`` gives None for a template that has no task of its own (a fixed
+        controller, below which nothing is learned).  A subtask that recurs is
+        learned once, at the deepest level it occurs.
         """
         depth: dict[str, int] = {}
 
         def visit(task: str, level: int) -> None:
             depth[task] = max(depth.get(task, 0), level)
             for subtask in node(task).subtasks:
-                visit(subtask, level + 1)
+                if node(subtask) is not None:
+                    visit(subtask, level + 1)
 
         visit(root, 1)
         levels = tuple(

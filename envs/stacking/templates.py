@@ -1,0 +1,247 @@
+"""Stacking's option templates: state-feedback controllers on the true state (seed A.3), and the hierarchy.
+
+Level 2 ("learn one placement") offers five motions per block ``i``, each
+timing out after 30 steps:
+
+========================  ==============================  =====================================
+template                  precondition                    terminates when
+========================  ==============================  =====================================
+move above block i        always                          the gripper hovers above block i
+descend and grasp i       gripper above block i, free     block i is held
+lift block i              block i is held                 block i is at carrying height
+move block i above goal   block i is held, lifted         block i is above its goal
+lower and release i       block i is held above its goal  block i rests at its goal, released
+========================  ==============================  =====================================
+
+Level 1 ("learn the order of the tower") offers "place block i", one per
+block, timing out after 80 steps: the five motions composed by a state
+machine (which motion the state calls for), ending when block ``i`` rests at
+its goal and the gripper is open.  Carrying height clears the full tower,
+so every motion is safe for any order.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ot_bench.hierarchy import Hierarchy, Node
+from ot_bench.options import ClosedLoopTemplate
+
+from .env import SPEC, StackEnv, task_name
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+with open(Path(__file__).with_name("hyperparameters.toml"), "rb") as _f:
+    HYPERPARAMETERS = tomllib.load(_f)
+
+_C, _HALF = SPEC["controllers"], SPEC["blocks"]["half_size"]
+
+
+def _toward(env: StackEnv, target: np.ndarray, grip: float) -> np.ndarray:
+    step = _C["gain"] * (target - env.world.gripper_position) / env.world.max_move
+    return np.concatenate([np.clip(step, -1.0, 1.0), [grip]]).astype(np.float32)
+
+
+def _carry_z(env: StackEnv) -> float:
+    """Gripper height at which a held block clears a full tower."""
+    top = SPEC["table"]["height"] + 2 * _HALF * env.n_blocks
+    return top + _C["clearance"] + _HALF + _C["grasp_offset"]
+
+
+def _block(env: StackEnv, i: int) -> np.ndarray:
+    return env.world.block_position(i)
+
+
+def _near(a: np.ndarray, b: np.ndarray, distance: float) -> bool:
+    return bool(np.linalg.norm(a - b) < distance)
+
+
+def holding(env: StackEnv, i: int) -> bool:
+    """Fingers closed on block ``i``, which sits between them."""
+    opening = env.world.fingers.mean()
+    offset = env.world.gripper_position - _block(env, i) - (0.0, 0.0, _C["grasp_offset"])
+    return _HALF - 0.008 <= opening <= _HALF + 0.004 and np.abs(offset).max() < 0.02
+
+
+def in_place(env: StackEnv, i: int) -> bool:
+    """Block ``i`` is at its goal, not held."""
+    return _near(_block(env, i), env.goal[i], _C["place_tolerance"]) and not holding(env, i)
+
+
+def placed(env: StackEnv, i: int) -> bool:
+    """Block ``i`` rests at its goal and the gripper has opened (the end of "place block i")."""
+    return in_place(env, i) and env.world.fingers.min() > env.world.finger_open - 0.005
+
+
+def _hover_point(env: StackEnv, i: int) -> np.ndarray:
+    return _block(env, i) + (0.0, 0.0, _C["hover"])
+
+
+def _above(env: StackEnv, i: int) -> bool:
+    """The gripper in the column above block ``i``, no higher than its hover point."""
+    gripper, block = env.world.gripper_position, _block(env, i)
+    return bool(np.linalg.norm(gripper[:2] - block[:2]) < 0.015 and gripper[2] < block[2] + _C["hover"] + 0.015)
+
+
+def _free(env: StackEnv, i: int) -> bool:
+    return not any(holding(env, j) for j in range(env.n_blocks))
+
+
+def _lifted(env: StackEnv, i: int) -> bool:
+    return holding(env, i) and _block(env, i)[2] > _carry_z(env) - _C["grasp_offset"] - 0.02
+
+
+def _over_goal(env: StackEnv, i: int) -> bool:
+    return holding(env, i) and bool(np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2]) < _C["reach"])
+
+
+def _hovering(env: StackEnv, i: int) -> bool:
+    return _near(env.world.gripper_position, _hover_point(env, i), _C["reach"])
+
+
+# The five motions' controllers: (env, block) -> action.
+
+
+def _move_above(env: StackEnv, i: int) -> np.ndarray:
+    gripper, target = env.world.gripper_position, _hover_point(env, i)
+    if np.linalg.norm(gripper[:2] - target[:2]) > 0.02:  # rise first, then travel at carrying height
+        high = _carry_z(env)
+        target = np.array([gripper[0], gripper[1], high]) if gripper[2] < high - 0.02 else np.array([*target[:2], high])
+    return _toward(env, target, 1.0)
+
+
+def _grasp(env: StackEnv, i: int) -> np.ndarray:
+    target = _block(env, i) + (0.0, 0.0, _C["grasp_offset"])
+    if env.world.fingers.mean() > _HALF + 0.006 and not _near(env.world.gripper_position, target, 0.006):
+        return _toward(env, target, 1.0)
+    return _toward(env, target, -1.0)
+
+
+def _lift(env: StackEnv, i: int) -> np.ndarray:
+    gripper = env.world.gripper_position
+    return _toward(env, np.array([gripper[0], gripper[1], _carry_z(env)]), -1.0)
+
+
+def _carry(env: StackEnv, i: int) -> np.ndarray:
+    offset = env.world.gripper_position - _block(env, i)  # keep the block where it sits in the hand
+    return _toward(env, np.array([*(env.goal[i][:2] + offset[:2]), _carry_z(env)]), -1.0)
+
+
+def _release(env: StackEnv, i: int) -> np.ndarray:
+    block, goal, gripper = _block(env, i), env.goal[i], env.world.gripper_position
+    can_descend = gripper[2] > env.world.low[2] + 0.002  # at the workspace floor: let go from where it is
+    if block[2] > goal[2] + 0.004 and holding(env, i) and can_descend:
+        offset = env.world.gripper_position - block
+        return _toward(env, goal + offset, -1.0)
+    return _toward(env, env.world.gripper_position, 1.0)
+
+
+@dataclass(frozen=True)
+class Motion:
+    key: str
+    name: str  # with {i} for the block
+    controller: Callable[[StackEnv, int], np.ndarray]
+    precondition: Callable[[StackEnv, int], bool]
+    termination: Callable[[StackEnv, int], bool]
+
+
+MOTIONS = (
+    Motion("move-above", "move above block {i}", _move_above, lambda env, i: True, _hovering),
+    Motion("grasp", "descend and grasp block {i}", _grasp, lambda env, i: _above(env, i) and _free(env, i), holding),
+    Motion("lift", "lift block {i}", _lift, holding, _lifted),
+    Motion("carry", "move block {i} above its goal", _carry, _lifted, _over_goal),
+    Motion("release", "lower and release block {i}", _release, _over_goal, placed),
+)
+_MOTION = {m.key: m for m in MOTIONS}
+
+
+def phase(env: StackEnv, i: int) -> str:
+    """The motion that placing block ``i`` calls for in this state (the composition's state machine)."""
+    if holding(env, i):
+        xy_error = np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2])
+        if _over_goal(env, i) or (xy_error < _C["place_tolerance"] and not _lifted(env, i)):
+            return "release"  # keeps lowering while the block drifts a little sideways
+        return "carry" if _lifted(env, i) else "lift"
+    if _near(_block(env, i), env.goal[i], _C["place_tolerance"]):
+        return "release"  # at its goal but still gripped: let go
+    return "grasp" if _above(env, i) else "move-above"
+
+
+def first_unplaced(env: StackEnv) -> int | None:
+    return next((i for i in range(env.n_blocks) if not in_place(env, i)), None)
+
+
+def _place(env: StackEnv, i: int) -> np.ndarray:
+    return _MOTION[phase(env, i)].controller(env, i)
+
+
+def _stack(env: StackEnv, n: int) -> np.ndarray:
+    i = first_unplaced(env)
+    return _toward(env, env.world.gripper_position, 1.0) if i is None else _place(env, i)
+
+
+def _success(env: StackEnv, n: int) -> bool:
+    return first_unplaced(env) is None
+
+
+@dataclass(frozen=True)
+class _Bound:
+    """A function of (env, index) with the index fixed: the form templates take."""
+
+    function: Callable[[StackEnv, int], Any]
+    index: int
+
+    def __call__(self, env: StackEnv) -> Any:
+        return self.function(env, self.index)
+
+
+def template(name: str) -> ClosedLoopTemplate:
+    """The template standing for ``name``: ``stack-3``, ``stack-3-place-1`` or a motion such as ``grasp-1``."""
+    key, _, index = name.rpartition("-")
+    if not index.isdigit():
+        raise ValueError(f"unknown stacking template {name!r}")
+    i = int(index)
+    if key == "stack":
+        return ClosedLoopTemplate(f"stack {i} blocks", _Bound(_success, i), SPEC.max_steps(i), _Bound(_stack, i))
+    if key.startswith("stack-") and key.endswith("-place"):
+        return ClosedLoopTemplate(f"place block {i}", _Bound(placed, i), _C["level1_timeout"], _Bound(_place, i))
+    if key in _MOTION:
+        motion = _MOTION[key]
+        return ClosedLoopTemplate(
+            motion.name.format(i=i),
+            _Bound(motion.termination, i),
+            _C["level2_timeout"],
+            _Bound(motion.controller, i),
+            can_start=_Bound(motion.precondition, i),
+        )
+    raise ValueError(f"unknown stacking template {name!r}")
+
+
+def node(task: str) -> Node | None:
+    """Level 1 ``stack-N`` over "place block i"; level 2 ``stack-N-place-i`` over the five motions.
+
+    The motions themselves are fixed controllers here (no task of their own): ``None``.
+    """
+    parts = task.split("-")
+    discount = HYPERPARAMETERS["discount"]
+    if len(parts) == 2:
+        n = int(parts[1])
+        subtasks = tuple(task_name(n, i) for i in range(n))
+        return Node(task, subtasks, primitives=False, horizon=None, gamma=discount["level1"])
+    if len(parts) == 4 and parts[2] == "place":
+        i = int(parts[3])
+        return Node(task, tuple(f"{m.key}-{i}" for m in MOTIONS), primitives=False, horizon=None, gamma=discount["level2"])
+    return None
+
+
+def hierarchy(task: str) -> Hierarchy:
+    return Hierarchy.build("stacking", task, node)
