@@ -1,5 +1,5 @@
 """The worlds of ot-bench, one folder each (imported as ``ot_bench.envs``); importing registers them."""
 
-from . import craft
+from . import craft, stacking
 
-__all__ = ["craft"]
+__all__ = ["craft", "stacking"]

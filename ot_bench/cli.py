@@ -8,7 +8,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import load_env_creator
 
 from . import __version__
 from .io import atomic_write
@@ -92,7 +94,8 @@ def _describe_level(world: World, nodes: list[dict]) -> str:
     parts = []
     for node in nodes:
         templates = ", ".join(world.template(t).name for t in node["templates"])
-        actions = " + ".join(x for x in (f"{{{templates}}}" if templates else "", "primitives") if x)
+        primitives = "primitives" if node["primitives"] else ""
+        actions = " + ".join(x for x in (f"{{{templates}}}" if templates else "", primitives) if x)
         parts.append(f"{node['task']} {actions}" + (f" (d={node['horizon']})" if node["horizon"] else ""))
     return "; ".join(parts)
 
@@ -106,11 +109,12 @@ def _task_record(world: World, task: str) -> dict:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    world, _ = resolve(args.task)
-    render_mode = "rgb_array" if args.gif else "ansi"
+    world, task = resolve(args.task)
+    modes = load_env_creator(gym.spec(world.env_id(task)).entry_point).metadata.get("render_modes", [])
+    render_mode = "rgb_array" if args.gif else ("ansi" if "ansi" in modes else None)
     env = make(args.task, level=args.level, render_mode=render_mode)
     expert = world.expert(env)
-    names = getattr(env, "action_names", None) or env.unwrapped.action_names
+    names = getattr(env, "action_names", None) or getattr(env.unwrapped, "action_names", None)
     observation, _ = env.reset(seed=args.seed)
     where = f" at level {args.level} ({env.node.task})" if args.level else ""
     say = (lambda *a: None) if args.quiet else print
@@ -118,16 +122,20 @@ def cmd_demo(args: argparse.Namespace) -> int:
     frames = [env.render()]
     if render_mode == "ansi":
         say(frames[0])
-    total, steps = 0.0, 0
+    total, steps, info = 0.0, 0, {}
     terminated = truncated = False
-    while not (terminated or truncated):
+    # Goal-conditioned worlds never terminate: the demo stops at the first success.
+    while not (terminated or truncated or info.get("is_success")):
         action = expert.act(observation)
         observation, reward, terminated, truncated, info = env.step(action)
         total += reward
         steps += 1
         frames.append(env.render())
-        duration = f" ({info['duration']} steps)" if info.get("duration", 1) != 1 else ""
-        say(f"  {steps:4d}  {names[action]}{duration}" + (f"  reward {reward:g}" if reward else ""))
+        if names is not None:
+            duration = f" ({info['duration']} steps)" if info.get("duration", 1) != 1 else ""
+            say(f"  {steps:4d}  {names[action]}{duration}" + (f"  reward {reward:g}" if reward else ""))
+        elif steps % 25 == 0 or info.get("is_success"):
+            say(f"  {steps:4d}  action {np.array2string(np.asarray(action), precision=2)}  reward {reward:g}")
     if render_mode == "ansi":
         say(frames[-1])
     outcome = "solved" if info.get("is_success") else ("truncated" if truncated else "ended")

@@ -60,7 +60,7 @@ def scene_xml(spec: Spec, n_blocks: int) -> str:
         f"""    <body name="block{i}" pos="{tx} {ty} {spec.block_height(i)}">
       <freejoint name="block{i}"/>
       <geom name="block{i}" type="box" size="{half} {half} {half}" mass="{blocks["mass"]}"
-            friction="{friction}" rgba="{COLOURS[i]}" condim="4"/>
+            friction="{friction}" rgba="{COLOURS[i]}" condim="3"/>
     </body>"""
         for i in range(n_blocks)
     )
@@ -129,6 +129,7 @@ class StackingWorld:
         self.max_move = spec["gripper"]["max_move"]
         self.finger_open = spec["gripper"]["finger_open"]
         self.steps = 0
+        self.gripper_command = 1.0  # the last gripper command: -1 closed, +1 open
         model = self.model
         self._block_qpos = np.array(
             [model.jnt_qposadr[model.joint(f"block{i}").id] for i in range(n_blocks)], dtype=np.intp
@@ -158,12 +159,14 @@ class StackingWorld:
         qpos[self._fingers] = self.finger_open
         self.data.mocap_pos[0] = self._start
         self.data.ctrl[:] = self.finger_open
+        self.gripper_command = 1.0
         mujoco.mj_forward(self.model, self.data)
         self.steps = 0
 
     def step(self, action: np.ndarray) -> None:
         target = np.clip(self.data.mocap_pos[0] + self.max_move * action[:3], self.low, self.high)
         self.data.mocap_pos[0] = target
+        self.gripper_command = float(action[3])
         self.data.ctrl[:] = self.finger_open * (action[3] + 1.0) / 2.0
         mujoco.mj_step(self.model, self.data, nstep=self.substeps)
         self.steps += 1

@@ -13,6 +13,8 @@ from .engine import MAX_BLOCKS, Spec, StackingWorld
 
 SPEC = Spec.load()
 GL_BACKENDS = ("egl", "osmesa", "glfw")
+POSITION_LIMIT = 10.0  # bound of positions, openings and quaternions (m)
+VELOCITY_LIMIT = 1000.0  # bound of velocities (m/s, rad/s); a knocked block spins at up to ~50 rad/s
 
 
 def task_name(n_blocks: int, place: int | None = None) -> str:
@@ -47,13 +49,15 @@ class StackEnv(gym.Env):
     (float64, ``8 + 16 N``): gripper position (3), the two fingers' openings
     (2), gripper velocity (3); then per block its position (3), position
     relative to the gripper (3), orientation quaternion (4, w first), linear
-    velocity (3) and angular velocity (3).  ``achieved_goal``: the positions
+    velocity (3) and angular velocity (3).  Positions are bounded by 10 m and
+    velocities by 1000 (m/s, rad/s): a sane simulation stays far inside.  ``achieved_goal``: the positions
     of all blocks (``3 N``); ``desired_goal``: their tower positions.
 
     ## Rewards
 
     Sparse (default): 1 when every block is within 0.05 m of its goal, else
-    0.  Dense: minus the mean distance of the blocks to their goals.
+    0.  Dense: minus the mean distance of the blocks to their goals.  With
+    ``place=k`` only blocks 0 to k count (the tower up to block k).
     ``compute_reward(achieved_goal, desired_goal, info)`` is vectorized over
     leading batch axes (for hindsight relabelling).
 
@@ -95,18 +99,22 @@ class StackEnv(gym.Env):
         if reward_type not in ("sparse", "dense"):
             raise ValueError(f"reward_type must be 'sparse' or 'dense', got {reward_type!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r} is not supported; use one of {self.metadata['render_modes']}")
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use {self.metadata['render_modes']}")
         self.n_blocks, self.place, self.reward_type = n_blocks, place, reward_type
         self.render_mode, self.width, self.height = render_mode, width, height
         self.task_name = task_name(n_blocks, place)
+        self._scored = n_blocks if place is None else place + 1
         self.world = StackingWorld(SPEC, n_blocks)
         self.max_steps = SPEC.max_steps(n_blocks)
         self.success_distance = SPEC["episode"]["success_distance"]
         self.goal = np.zeros((n_blocks, 3))
-        goal_box = spaces.Box(-np.inf, np.inf, (3 * n_blocks,), dtype=np.float64)
+        # Finite bounds, far beyond anything a sane simulation reaches: leaving them means it blew up.
+        per_block = [POSITION_LIMIT] * 10 + [VELOCITY_LIMIT] * 6
+        high = np.array([POSITION_LIMIT] * 5 + [VELOCITY_LIMIT] * 3 + per_block * n_blocks)
+        goal_box = spaces.Box(-POSITION_LIMIT, POSITION_LIMIT, (3 * n_blocks,), dtype=np.float64)
         self.observation_space = spaces.Dict(
             {
-                "observation": spaces.Box(-np.inf, np.inf, (8 + 16 * n_blocks,), dtype=np.float64),
+                "observation": spaces.Box(-high, high, dtype=np.float64),
                 "achieved_goal": goal_box,
                 "desired_goal": goal_box,
             }
@@ -141,12 +149,26 @@ class StackEnv(gym.Env):
         return np.array(points)
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
-        action = np.asarray(action, dtype=np.float64)
-        if action.shape != (4,) or not np.isfinite(action).all():
-            raise ValueError(
-                f"action must be 4 finite numbers (Box(-1, 1, (4,)): dx, dy, dz, gripper), got {action!r}"
-            )
-        self.world.step(np.clip(action, -1.0, 1.0))
+        try:
+            values = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            values = np.full(1, np.nan)  # not numbers: refused below
+        if values.shape != (4,) or not np.isfinite(values).all():
+            raise ValueError(f"action must be 4 finite numbers (Box(-1, 1, (4,)): dx, dy, dz, gripper), got {action!r}")
+        self.world.step(np.clip(values, -1.0, 1.0))
+        return self._result()
+
+    def instant_step(self, outcome: None) -> tuple[dict, float, bool, bool, dict]:
+        """One step of doing nothing (the gripper holds still, its command unchanged).
+
+        The world grants nothing at once: its option templates are controllers.
+        """
+        if outcome is not None:
+            raise ValueError(f"the stacking world cannot grant {outcome!r}: its templates are closed-loop controllers")
+        self.world.step(np.array([0.0, 0.0, 0.0, self.world.gripper_command]))
+        return self._result()
+
+    def _result(self) -> tuple[dict, float, bool, bool, dict]:
         observation = self._observe()
         info = {"is_success": self._success()}
         reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
@@ -159,11 +181,14 @@ class StackEnv(gym.Env):
         return -distances.mean(axis=-1)
 
     def _distances(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """Distances of the scored blocks to their goals: all, or with ``place=k`` blocks 0 to k."""
         shape = (*np.shape(achieved_goal)[:-1], self.n_blocks, 3)
-        return np.linalg.norm(np.reshape(achieved_goal, shape) - np.reshape(desired_goal, shape), axis=-1)
+        distances = np.linalg.norm(np.reshape(achieved_goal, shape) - np.reshape(desired_goal, shape), axis=-1)
+        return distances[..., : self._scored]
 
     def _success(self) -> bool:
-        return bool(np.all(self._distances(self.world.block_positions.ravel(), self.goal.ravel()) < self.success_distance))
+        distances = self._distances(self.world.block_positions.ravel(), self.goal.ravel())
+        return bool(np.all(distances < self.success_distance))
 
     def _observe(self) -> dict:
         world = self.world

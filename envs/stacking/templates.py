@@ -22,6 +22,7 @@ so every motion is safe for any order.
 
 from __future__ import annotations
 
+import re
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -83,7 +84,7 @@ def placed(env: StackEnv, i: int) -> bool:
 
 
 def _hover_point(env: StackEnv, i: int) -> np.ndarray:
-    return _block(env, i) + (0.0, 0.0, _C["hover"])
+    return _block(env, i) + np.array([0.0, 0.0, _C["hover"]])
 
 
 def _above(env: StackEnv, i: int) -> bool:
@@ -104,6 +105,14 @@ def _over_goal(env: StackEnv, i: int) -> bool:
     return holding(env, i) and bool(np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2]) < _C["reach"])
 
 
+def _releasable(env: StackEnv, i: int) -> bool:
+    """Block ``i`` held above its goal (or lowered onto it, a little off), or at its goal and not yet let go."""
+    if holding(env, i):
+        xy_error = np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2])
+        return _over_goal(env, i) or (xy_error < _C["place_tolerance"] and not _lifted(env, i))
+    return in_place(env, i) and not placed(env, i)
+
+
 def _hovering(env: StackEnv, i: int) -> bool:
     return _near(env.world.gripper_position, _hover_point(env, i), _C["reach"])
 
@@ -120,7 +129,7 @@ def _move_above(env: StackEnv, i: int) -> np.ndarray:
 
 
 def _grasp(env: StackEnv, i: int) -> np.ndarray:
-    target = _block(env, i) + (0.0, 0.0, _C["grasp_offset"])
+    target = _block(env, i) + np.array([0.0, 0.0, _C["grasp_offset"]])
     if env.world.fingers.mean() > _HALF + 0.006 and not _near(env.world.gripper_position, target, 0.006):
         return _toward(env, target, 1.0)
     return _toward(env, target, -1.0)
@@ -159,20 +168,17 @@ MOTIONS = (
     Motion("grasp", "descend and grasp block {i}", _grasp, lambda env, i: _above(env, i) and _free(env, i), holding),
     Motion("lift", "lift block {i}", _lift, holding, _lifted),
     Motion("carry", "move block {i} above its goal", _carry, _lifted, _over_goal),
-    Motion("release", "lower and release block {i}", _release, _over_goal, placed),
+    Motion("release", "lower and release block {i}", _release, _releasable, placed),
 )
 _MOTION = {m.key: m for m in MOTIONS}
 
 
 def phase(env: StackEnv, i: int) -> str:
-    """The motion that placing block ``i`` calls for in this state (the composition's state machine)."""
+    """The motion that placing block ``i`` calls for in this state: the first whose precondition holds, from the end."""
+    if _releasable(env, i):
+        return "release"
     if holding(env, i):
-        xy_error = np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2])
-        if _over_goal(env, i) or (xy_error < _C["place_tolerance"] and not _lifted(env, i)):
-            return "release"  # keeps lowering while the block drifts a little sideways
         return "carry" if _lifted(env, i) else "lift"
-    if _near(_block(env, i), env.goal[i], _C["place_tolerance"]):
-        return "release"  # at its goal but still gripped: let go
     return "grasp" if _above(env, i) else "move-above"
 
 
@@ -206,16 +212,15 @@ class _Bound:
 
 def template(name: str) -> ClosedLoopTemplate:
     """The template standing for ``name``: ``stack-3``, ``stack-3-place-1`` or a motion such as ``grasp-1``."""
-    key, _, index = name.rpartition("-")
-    if not index.isdigit():
-        raise ValueError(f"unknown stacking template {name!r}")
-    i = int(index)
-    if key == "stack":
-        return ClosedLoopTemplate(f"stack {i} blocks", _Bound(_success, i), SPEC.max_steps(i), _Bound(_stack, i))
-    if key.startswith("stack-") and key.endswith("-place"):
+    if match := re.fullmatch(r"stack-(\d+)", name):
+        n = int(match[1])
+        return ClosedLoopTemplate(f"stack {n} blocks", _Bound(_success, n), SPEC.max_steps(n), _Bound(_stack, n))
+    if match := re.fullmatch(r"stack-\d+-place-(\d+)", name):
+        i = int(match[1])
         return ClosedLoopTemplate(f"place block {i}", _Bound(placed, i), _C["level1_timeout"], _Bound(_place, i))
-    if key in _MOTION:
-        motion = _MOTION[key]
+    key, _, index = name.rpartition("-")
+    if key in _MOTION and index.isdigit():
+        motion, i = _MOTION[key], int(index)
         return ClosedLoopTemplate(
             motion.name.format(i=i),
             _Bound(motion.termination, i),
@@ -223,7 +228,10 @@ def template(name: str) -> ClosedLoopTemplate:
             _Bound(motion.controller, i),
             can_start=_Bound(motion.precondition, i),
         )
-    raise ValueError(f"unknown stacking template {name!r}")
+    raise ValueError(
+        f"unknown stacking template {name!r}; valid: stack-N, stack-N-place-I, or one of "
+        f"{', '.join(m.key for m in MOTIONS)} followed by -I"
+    )
 
 
 def node(task: str) -> Node | None:
@@ -231,15 +239,15 @@ def node(task: str) -> Node | None:
 
     The motions themselves are fixed controllers here (no task of their own): ``None``.
     """
-    parts = task.split("-")
     discount = HYPERPARAMETERS["discount"]
-    if len(parts) == 2:
-        n = int(parts[1])
+    if match := re.fullmatch(r"stack-(\d+)", task):
+        n = int(match[1])
         subtasks = tuple(task_name(n, i) for i in range(n))
         return Node(task, subtasks, primitives=False, horizon=None, gamma=discount["level1"])
-    if len(parts) == 4 and parts[2] == "place":
-        i = int(parts[3])
-        return Node(task, tuple(f"{m.key}-{i}" for m in MOTIONS), primitives=False, horizon=None, gamma=discount["level2"])
+    if match := re.fullmatch(r"stack-\d+-place-(\d+)", task):
+        i = int(match[1])
+        motions = tuple(f"{m.key}-{i}" for m in MOTIONS)
+        return Node(task, motions, primitives=False, horizon=None, gamma=discount["level2"])
     return None
 
 
