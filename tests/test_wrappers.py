@@ -3,12 +3,12 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from ot_bench.envs.craft import RULES, CraftExpert, env_id
-from ot_bench.envs.craft.engine import RIGHT
-from ot_bench.envs.craft.templates import Gained
 
 import ot_bench
 from ot_bench import ClosedLoopTemplate, InstantTemplate, OptionPolicy, OptionTemplateWrapper, compose
+from ot_bench.envs.craft import RULES, CraftExpert, env_id
+from ot_bench.envs.craft.engine import RIGHT
+from ot_bench.envs.craft.templates import Gained
 from ot_bench.options import run_option
 from ot_bench.registry import UnknownNameError
 from ot_bench.validation import InvalidActionError

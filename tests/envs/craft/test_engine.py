@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from ot_bench.envs.craft.engine import DOWN, EMPTY, LEFT, RIGHT, RULES_FILE, UP, USE, CraftWorld, Rules, generate
 from ot_bench.envs.craft.env import RULES
 

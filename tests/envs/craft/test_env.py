@@ -6,8 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from ot_bench.envs.craft import RULES, CraftEnv, env_id
 
+from ot_bench.envs.craft import RULES, CraftEnv, env_id
 from ot_bench.validation import InvalidActionError
 
 ALL_IDS = [env_id(task) for task in RULES.tasks]

@@ -2,9 +2,9 @@
 
 import gymnasium as gym
 import pytest
-from ot_bench.envs.craft import RULES, CraftExpert, env_id
 
 import ot_bench
+from ot_bench.envs.craft import RULES, CraftExpert, env_id
 
 SEEDS = range(1000, 1300)
 

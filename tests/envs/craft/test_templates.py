@@ -3,10 +3,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from ot_bench.envs.craft import RULES, env_id
-from ot_bench.envs.craft.templates import hierarchy, template
 
 import ot_bench
+from ot_bench.envs.craft import RULES, env_id
+from ot_bench.envs.craft.templates import hierarchy, template
 
 
 def test_get_gold_hierarchy_is_the_seeds_table_5():

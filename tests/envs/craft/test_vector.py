@@ -3,8 +3,8 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from ot_bench.envs.craft import CraftEnv, CraftVectorEnv
 
+from ot_bench.envs.craft import CraftEnv, CraftVectorEnv
 from ot_bench.validation import InvalidActionError
 
 

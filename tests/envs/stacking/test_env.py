@@ -6,6 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+
 from ot_bench.envs.stacking import SPEC, StackEnv, env_id
 
 IDS = [f"ot_bench/Stack-{n}-v0" for n in range(1, 5)]

@@ -3,10 +3,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
-from ot_bench.envs.stacking import HYPERPARAMETERS, StackEnv, StackingExpert
-from ot_bench.envs.stacking.templates import MOTIONS, hierarchy, template
 
 import ot_bench
+from ot_bench.envs.stacking import HYPERPARAMETERS, StackEnv, StackingExpert
+from ot_bench.envs.stacking.templates import MOTIONS, hierarchy, template
 
 
 def test_hierarchy_levels_and_the_seeds_table_8():
