@@ -9,17 +9,13 @@ env and the vector env share it, so the same draws give the same world).
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from ot_bench.data import load_toml
 
 RULES_FILE = Path(__file__).with_name("rules.toml")
 
@@ -84,8 +80,7 @@ class Rules:
 
     @classmethod
     def load(cls, path: Path = RULES_FILE) -> Rules:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
+        data = load_toml(path)
         cells = data["cells"]
         cell_names = ("empty", *(c["name"] for c in cells))
         kind = {name: i for i, name in enumerate(cell_names)}

@@ -9,17 +9,13 @@ Nothing here knows about Gymnasium; the geometry and physics are the data in
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
+from ot_bench.data import load_toml
 
 WORLD_FILE = Path(__file__).with_name("world.toml")
 MAX_BLOCKS = 4
@@ -34,8 +30,7 @@ class Spec:
 
     @classmethod
     def load(cls, path: Path = WORLD_FILE) -> Spec:
-        with open(path, "rb") as f:
-            return cls(tomllib.load(f))
+        return cls(load_toml(path))
 
     def __getitem__(self, key: str) -> dict:
         return self.data[key]
@@ -62,6 +57,10 @@ def scene_xml(spec: Spec, n_blocks: int) -> str:
       <geom name="block{i}" type="box" size="{half} {half} {half}" mass="{blocks["mass"]}"
             friction="{friction}" rgba="{COLOURS[i]}" condim="3"/>
     </body>"""
+        for i in range(n_blocks)
+    )
+    goals = "\n".join(  # where the tower goes: drawn, never touched
+        f"""    <site name="goal{i}" type="box" size="{half} {half} {half}" rgba="{COLOURS[i][:-1]}0.3"/>"""
         for i in range(n_blocks)
     )
     return f"""<mujoco model="ot_bench_stack{n_blocks}">
@@ -91,6 +90,7 @@ def scene_xml(spec: Spec, n_blocks: int) -> str:
       </body>
     </body>
 {cubes}
+{goals}
   </worldbody>
   <equality>
     <weld body1="mocap" body2="gripper" solref="0.02 1"/>
@@ -145,9 +145,13 @@ class StackingWorld:
         self._gripper_qpos = model.jnt_qposadr[model.joint("gripper").id]
         self._start = np.array(spec["gripper"]["start"])
 
-    def reset(self, block_positions: np.ndarray) -> None:
-        """Blocks at ``block_positions`` (n, 3), upright and still; the gripper open at its start."""
+    def reset(self, block_positions: np.ndarray, goal: np.ndarray) -> None:
+        """Blocks at ``block_positions`` (n, 3), upright and still; the gripper open at its start.
+
+        ``goal`` (n, 3) only places the translucent markers of the tower.
+        """
         mujoco.mj_resetData(self.model, self.data)
+        self.model.site_pos[:] = goal
         qpos = self.data.qpos
         for i, position in enumerate(block_positions):
             a = self._block_qpos[i]

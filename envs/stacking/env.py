@@ -136,7 +136,7 @@ class StackEnv(gym.Env):
         positions = np.array([[*start, SPEC.block_height(0)] for start in starts])
         below = 0 if self.place is None else self.place
         positions[:below] = self.goal[:below]
-        self.world.reset(positions)
+        self.world.reset(positions, self.goal)
         return self._observe(), {"is_success": self._success()}
 
     def _spread(self, count: int, low: np.ndarray, high: np.ndarray, separation: float) -> np.ndarray:

@@ -10,7 +10,8 @@ move above block i        always                          the gripper hovers abo
 descend and grasp i       gripper above block i, free     block i is held
 lift block i              block i is held                 block i is at carrying height
 move block i above goal   block i is held, lifted         block i is above its goal
-lower and release i       block i is held above its goal  block i rests at its goal, released
+lower and release i       block i held above its goal,    block i rests at its goal, released
+                          or at it and not yet let go
 ========================  ==============================  =====================================
 
 Level 1 ("learn the order of the tower") offers "place block i", one per
@@ -23,7 +24,6 @@ so every motion is safe for any order.
 from __future__ import annotations
 
 import re
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,18 +31,13 @@ from typing import Any
 
 import numpy as np
 
+from ot_bench.data import load_toml
 from ot_bench.hierarchy import Hierarchy, Node
 from ot_bench.options import ClosedLoopTemplate
 
 from .env import SPEC, StackEnv, task_name
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
-
-with open(Path(__file__).with_name("hyperparameters.toml"), "rb") as _f:
-    HYPERPARAMETERS = tomllib.load(_f)
+HYPERPARAMETERS = load_toml(Path(__file__).with_name("hyperparameters.toml"))
 
 _C, _HALF = SPEC["controllers"], SPEC["blocks"]["half_size"]
 

@@ -1,5 +1,9 @@
 """The stacking env: Gymnasium and stable-baselines3 checks, HER, determinism, bad input, robustness."""
 
+import json
+import os
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -160,12 +164,24 @@ def test_bad_arguments_are_refused():
             StackEnv(**kwargs)
 
 
-def test_rendering_or_a_clear_error():
-    env = StackEnv(2, render_mode="rgb_array", width=64, height=48)
-    env.reset(seed=0)
-    try:
-        frame = env.render()
-    except RuntimeError as error:
-        assert "MUJOCO_GL" in str(error)
-        pytest.skip(f"no OpenGL context here: {error}")
-    assert frame.shape == (48, 64, 3) and frame.std() > 0
+RENDER = """
+import json
+from ot_bench.envs.stacking import StackEnv
+env = StackEnv(2, render_mode="rgb_array", width=64, height=48)
+env.reset(seed=0)
+frame = env.render()
+env.close()
+print(json.dumps({"shape": frame.shape, "dtype": str(frame.dtype), "spread": float(frame.std())}))
+"""
+
+
+@pytest.mark.parametrize("backend", ["osmesa", "egl"])
+def test_headless_rendering_or_a_clear_error(backend):
+    """MUJOCO_GL is read when mujoco is imported: each backend gets a fresh interpreter."""
+    env = {**os.environ, "MUJOCO_GL": backend, "PYOPENGL_PLATFORM": backend}
+    result = subprocess.run([sys.executable, "-c", RENDER], env=env, capture_output=True, text=True, check=False)
+    if result.returncode != 0:
+        assert "set MUJOCO_GL to one of egl, osmesa, glfw" in result.stderr, result.stderr[-2000:]
+        pytest.skip(f"no {backend} OpenGL context on this machine")
+    frame = json.loads(result.stdout)
+    assert frame["shape"] == [48, 64, 3] and frame["dtype"] == "uint8" and frame["spread"] > 0
