@@ -143,6 +143,7 @@ class StackingWorld:
             [model.jnt_qposadr[model.joint(name).id] for name in ("left_finger", "right_finger")], dtype=np.intp
         )
         self._gripper_qpos = model.jnt_qposadr[model.joint("gripper").id]
+        self._gripper_qvel = model.jnt_dofadr[model.joint("gripper").id]
         self._start = np.array(spec["gripper"]["start"])
 
     def reset(self, block_positions: np.ndarray, goal: np.ndarray) -> None:
@@ -153,13 +154,9 @@ class StackingWorld:
         mujoco.mj_resetData(self.model, self.data)
         self.model.site_pos[:] = goal
         qpos = self.data.qpos
-        for i, position in enumerate(block_positions):
-            a = self._block_qpos[i]
-            qpos[a : a + 3] = position
-            qpos[a + 3 : a + 7] = (1.0, 0.0, 0.0, 0.0)
-        g = self._gripper_qpos
-        qpos[g : g + 3] = self._start
-        qpos[g + 3 : g + 7] = (1.0, 0.0, 0.0, 0.0)
+        for address, position in zip(self._block_qpos, block_positions, strict=True):
+            qpos[address : address + 7] = (*position, 1.0, 0.0, 0.0, 0.0)  # upright: identity quaternion
+        qpos[self._gripper_qpos : self._gripper_qpos + 7] = (*self._start, 1.0, 0.0, 0.0, 0.0)
         qpos[self._fingers] = self.finger_open
         self.data.mocap_pos[0] = self._start
         self.data.ctrl[:] = self.finger_open
@@ -181,8 +178,7 @@ class StackingWorld:
 
     @property
     def gripper_velocity(self) -> np.ndarray:
-        g = self.model.jnt_dofadr[self.model.joint("gripper").id]
-        return self.data.qvel[g : g + 3].copy()
+        return self.data.qvel[self._gripper_qvel : self._gripper_qvel + 3].copy()
 
     @property
     def fingers(self) -> np.ndarray:
