@@ -62,8 +62,11 @@ class OptionTemplateWrapper(gym.Wrapper):
         if self.node.primitives:
             self.options += primitive_options(env)
         self.action_space = spaces.Discrete(len(self.options))
-        self.action_names = tuple(option.name for option in self.options)
         self._observation = None
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        return tuple(option.name for option in self.options)
 
     def replace(self, subtask: str, option: Option) -> None:
         """Use ``option`` (typically a :class:`LearnedOption`) where the template for ``subtask`` stood."""
@@ -99,7 +102,8 @@ def compose(task: str, policies: Mapping[str, Policy], env: gym.Env) -> LearnedO
     """
     world, root = resolve(task)
     hierarchy = world.hierarchy(root)
-    primitives = primitive_options(env)
+    uses_primitives = any(node.primitives for nodes in hierarchy.levels for node in nodes)
+    primitives = primitive_options(env) if uses_primitives else []
     if root not in policies:
         raise ValueError(f"no policy for the root task {root!r}; policies given for {', '.join(policies) or 'nothing'}")
 

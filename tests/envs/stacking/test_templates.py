@@ -75,3 +75,23 @@ def test_a_motion_whose_precondition_fails_is_one_still_step():
     assert np.allclose(world.gripper_position, gripper, atol=2e-3) and world.steps == 4
     with pytest.raises(ValueError, match="cannot grant"):
         StackEnv(1).instant_step("a tower")
+
+
+def test_composition_of_level_policies_acts_on_the_raw_env():
+    """Scripted level policies composed by the core, run on the raw env with continuous actions only."""
+    from ot_bench.envs.stacking.templates import first_unplaced, phase
+
+    raw = gym.make("ot_bench/Stack-3-v0")
+    world = raw.unwrapped
+    keys = [m.key for m in MOTIONS]
+    policies = {"stack-3": lambda obs: first_unplaced(world) or 0}
+    policies |= {f"stack-3-place-{i}": (lambda obs, i=i: keys.index(phase(world, i))) for i in range(3)}
+    agent = ot_bench.OptionPolicy(ot_bench.compose("stacking/stack-3", policies, raw), raw)
+    for seed in range(3):
+        obs, info = raw.reset(seed=seed)
+        truncated = False
+        while not (info["is_success"] or truncated):
+            action = agent.act(obs)
+            assert action in raw.action_space
+            obs, _, _, truncated, info = raw.step(action)
+        assert info["is_success"], seed
