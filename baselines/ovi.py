@@ -1,0 +1,16 @@
+"""ovi: option-value iteration, learning a hierarchy bottom-up (the seed's baseline).
+
+The lowest level first with primitive actions, then each higher level over
+the options already learned below it, with the exact horizon: an option's
+transition is discounted by ``gamma ** duration``.  Same network and
+hyperparameters as ``ours`` (seed A.2.3).
+"""
+
+from __future__ import annotations
+
+from .hierarchical import HierarchicalLearner
+
+
+class OptionValueIteration(HierarchicalLearner):
+    name = "ovi"
+    top_down = False

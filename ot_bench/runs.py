@@ -1,0 +1,109 @@
+"""Run directories: what one training run leaves on disk, and the only thing later tools read.
+
+``config.json`` (task, learner, every hyperparameter, seed, suite version,
+git commit, hardware), ``curve.csv`` (one row per evaluation), ``metrics.json``
+(the final figures) and ``checkpoint/`` (what resuming needs).  Every file is
+replaced atomically, so an interrupted run leaves the last complete state.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import io
+import os
+import platform
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .io import atomic_write, write_json
+
+PROVENANCE_KEYS = ("suite_version", "git_commit", "hardware", "started")
+
+
+def provenance() -> dict[str, Any]:
+    """The suite version, the source's git commit (with ``-dirty`` for local changes) and the machine."""
+    import numpy
+    import torch
+
+    source = Path(__file__).resolve().parents[1]
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(source), "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(source), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, check=True,
+        ).stdout.strip()  # fmt: skip
+        commit += "-dirty" if dirty else ""
+    except (OSError, subprocess.CalledProcessError):
+        commit = "unknown (not a git checkout)"
+    return {
+        "suite_version": __version__,
+        "git_commit": commit,
+        "hardware": {
+            "machine": platform.machine(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+            "numpy": numpy.__version__,
+            "torch": torch.__version__,
+        },
+        "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+class RunDirectory:
+    """One run's folder.  :meth:`create` starts one; with ``resume`` it reopens an existing one."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.checkpoint = self.path / "checkpoint"
+
+    @classmethod
+    def create(cls, path: str | os.PathLike, config: dict[str, Any], resume: bool = False) -> RunDirectory:
+        run = cls(Path(path))
+        config_file = run.path / "config.json"
+        if config_file.exists():
+            if not resume:
+                raise FileExistsError(
+                    f"{run.path} already holds a run: pass --resume to continue it, or choose another --out"
+                )
+            saved = run.config
+            mismatched = sorted(k for k in config if saved.get(k) != config[k])
+            if mismatched:
+                raise ValueError(f"cannot resume {run.path}: its config differs in {', '.join(mismatched)}")
+            return run
+        if resume:
+            raise FileNotFoundError(f"nothing to resume in {run.path}: it holds no config.json")
+        run.path.mkdir(parents=True, exist_ok=True)
+        write_json(config_file, {**config, **provenance()})
+        return run
+
+    @property
+    def config(self) -> dict[str, Any]:
+        import json
+
+        return json.loads((self.path / "config.json").read_text())
+
+    def curve(self) -> list[dict[str, str]]:
+        file = self.path / "curve.csv"
+        if not file.exists():
+            return []
+        with open(file, newline="") as f:
+            return list(csv.DictReader(f))
+
+    def write_curve(self, rows: list[dict[str, Any]]) -> None:
+        if not rows:
+            return
+        text = io.StringIO()
+        writer = csv.DictWriter(text, fieldnames=list(rows[0]), lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+        with atomic_write(self.path / "curve.csv", "w") as f:
+            f.write(text.getvalue())
+
+    def write_metrics(self, metrics: dict[str, Any]) -> None:
+        write_json(self.path / "metrics.json", metrics)

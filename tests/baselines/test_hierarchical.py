@@ -1,0 +1,68 @@
+"""The hierarchical learners' machinery: SMDP discounting, determinism, save/load and resume."""
+
+import numpy as np
+import pytest
+import torch
+
+import ot_bench
+from ot_bench.baselines import LEARNERS, make_learner
+from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
+
+FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2}
+
+
+def test_learning_order_is_top_down_for_ours_and_bottom_up_for_ovi():
+    ours = make_learner("ours", "craft/get-gold", FAST)
+    ovi = make_learner("ovi", "craft/get-gold", FAST)
+    assert [node.task for _, node in ours.order] == ["get-gold", "make-bridge", "get-iron", "get-wood"]
+    assert [node.task for _, node in ovi.order] == ["get-iron", "get-wood", "make-bridge", "get-gold"]
+    with pytest.raises(ValueError, match="valid learners: ours, ovi"):
+        make_learner("sarsa", "craft/get-gold")
+    with pytest.raises(ValueError, match="unknown settings"):
+        make_learner("ours", "craft/get-gold", {"learning_rat": 0.1})
+
+
+def test_the_update_target_uses_each_transitions_discount():
+    space = ot_bench.make("craft/make-stick", level=1).observation_space
+    config = DQNConfig(memory_size=4, batch_fraction=1.0, learn_every=10**9, learning_rate=0.0, gradient_steps=1)
+    agent = SMDPDQN(space, 6, config, seed=0)
+    obs = np.zeros(space.shape, dtype=np.float32)
+    agent.observe(obs, 0, 1.0, obs, False, 0.5, 40)
+    batch = agent.memory.sample(1)
+    assert float(batch.discounts) == 0.5 and float(batch.rewards) == 1.0 and agent.steps_since_learning == 40
+    with torch.no_grad():
+        best = agent.q(batch.next_observations).max()
+    expected = 1.0 + 0.5 * best  # r + discount * max Q(s')
+    assert float(batch.rewards + batch.discounts * (1 - batch.dones) * best) == pytest.approx(float(expected))
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_same_seed_and_config_give_the_same_curve(name):
+    a = make_learner(name, "craft/make-stick", FAST, seed=3).learn(3_000)
+    b = make_learner(name, "craft/make-stick", FAST, seed=3).learn(3_000)
+    c = make_learner(name, "craft/make-stick", FAST, seed=4).learn(3_000)
+    assert a.curve == b.curve and len(a.curve) >= 2
+    assert a.curve != c.curve
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_save_load_and_resume_give_the_uninterrupted_curve(name, tmp_path):
+    whole = make_learner(name, "craft/make-stick", FAST, seed=1).learn(4_000)
+    first = make_learner(name, "craft/make-stick", FAST, seed=1).learn(2_000)
+    first.save(tmp_path / "checkpoint")
+    resumed = LEARNERS[name].load(tmp_path / "checkpoint")
+    assert resumed.curve == first.curve and resumed.env_steps == first.env_steps
+    resumed.learn(4_000)
+    assert resumed.curve == whole.curve
+    obs = resumed._make_env("make-stick").reset(seed=0)[0]
+    for task, agent in whole.agents.items():
+        assert resumed.agents[task].greedy(obs) == agent.greedy(obs)
+        assert all(
+            torch.equal(x, y) for x, y in zip(resumed.agents[task].q.parameters(), agent.q.parameters(), strict=True)
+        )
+
+
+def test_loading_refuses_another_learners_checkpoint(tmp_path):
+    make_learner("ours", "craft/get-wood", FAST).learn(1_000).save(tmp_path / "run")
+    with pytest.raises(ValueError, match="holds a 'ours' learner"):
+        LEARNERS["ovi"].load(tmp_path / "run")
