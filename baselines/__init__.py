@@ -3,6 +3,10 @@
 Each learner is built from a task id and a config (hyperparameters from
 ``configs/<world>.toml``, overridden by the dict given) and has
 ``learn(budget, callback)``, ``policy(env)``, ``save(path)`` and ``load(path)``.
+
+Being built (issue 5): the machinery is tested (SMDP discounting,
+determinism, save/load, resume), the learning settings are not yet tuned to
+reproduce the seed's figures, and there is no ``ot-bench train`` yet.
 """
 
 from __future__ import annotations

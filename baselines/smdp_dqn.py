@@ -6,8 +6,9 @@ seed A.2.3) and a primitive by ``gamma``, or, for option-value iteration, by
 each transition.  As in the seed: Adam, a replay memory, learning every fixed
 number of environment steps with a batch that is a share of the memory, and
 an exponentially decayed epsilon.  Each learning phase freezes a target copy
-of the network and takes ``gradient_steps`` steps towards
-``r + discount * max_a' Q_target(s', a')`` (zero past a terminal state).
+of the network and takes ``gradient_steps`` steps towards the double-DQN
+target ``r + discount * Q_target(s', argmax_a' Q(s', a'))`` (zero past a
+terminal state).
 """
 
 from __future__ import annotations
@@ -140,8 +141,9 @@ class SMDPDQN:
         batch_size = max(1, int(self.config.batch_fraction * self.config.memory_size))
         for _ in range(self.config.gradient_steps):
             batch = self.memory.sample(min(batch_size, stored))
-            with torch.no_grad():
-                best_next = target(batch.next_observations).max(dim=1, keepdim=True).values
+            with torch.no_grad():  # double DQN: the online network picks, the frozen copy values
+                pick = self.q(batch.next_observations).argmax(dim=1, keepdim=True)
+                best_next = target(batch.next_observations).gather(1, pick)
                 goal = batch.rewards + batch.discounts * (1.0 - batch.dones) * best_next
             value = self.q(batch.observations).gather(1, batch.actions.long())
             loss = nn.functional.smooth_l1_loss(value, goal)

@@ -48,14 +48,7 @@ def build(workload: str):
         import minigrid  # noqa: F401  (registers the ids)
 
         env = gym.make("MiniGrid-DoorKey-8x8-v0")
-    env.reset(seed=0)
-
-    def step(action):
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-
-    return step, 1, rng.integers(0, env.action_space.n, 1 << 20).tolist()
+    return harness.stepper(env), 1, rng.integers(0, env.action_space.n, 1 << 20).tolist()
 
 
 def report(figures: dict) -> None:

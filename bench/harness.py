@@ -18,9 +18,22 @@ import sys
 import time
 import tracemalloc
 from collections.abc import Callable, Sequence
+from typing import Any
 
 SECONDS = 3.0  # per measurement
 Build = Callable[[str], tuple[Callable, int, Sequence]]
+
+
+def stepper(env: Any) -> Callable[[Any], None]:
+    """One env step per call, resetting at each episode's end (resets count in the rate)."""
+    env.reset(seed=0)
+
+    def step(action: Any) -> None:
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+
+    return step
 
 
 def measure(build: Build, workload: str) -> dict:

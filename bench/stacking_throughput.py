@@ -48,14 +48,7 @@ def build(workload: str):
 
         gym.register_envs(gymnasium_robotics)
         env = gym.make("FetchPickAndPlace-v4")
-    env.reset(seed=0)
-
-    def step(action):
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset()
-
-    return step, 1, actions
+    return harness.stepper(env), 1, actions
 
 
 def report(figures: dict) -> None:

@@ -43,7 +43,8 @@ class CraftEnv(gym.Env):
 
     ``Box(0, high, (293,), float32)`` by default: a one-hot 5x5 egocentric
     window (275), the inventory counts (14), the facing (4); with
-    ``full_map=True`` also the one-hot map and the agent's cell.  The layout is
+    ``coarse=True`` also the original Craft's coarse view (275), with
+    ``full_map=True`` the one-hot map and the agent's cell.  The layout is
     documented in :mod:`ot_bench.envs.craft.observation`.
 
     ## Rewards
@@ -67,6 +68,8 @@ class CraftEnv(gym.Env):
     * ``task``: a task name from ``rules.toml`` (``"get-gold"``, ``"make-axe"``, ...).
     * ``render_mode``: ``"rgb_array"`` or ``"ansi"``.
     * ``window``: side of the egocentric window (odd, default 5).
+    * ``coarse``: add the original Craft's coarse view (the 25x25 region around
+      the agent max-pooled in 5x5 blocks) after the facing.
     * ``full_map``: append the whole map to the observation.
     """
 
@@ -74,7 +77,12 @@ class CraftEnv(gym.Env):
     action_names = ACTION_NAMES
 
     def __init__(
-        self, task: str = "get-gold", render_mode: str | None = None, window: int = 5, full_map: bool = False
+        self,
+        task: str = "get-gold",
+        render_mode: str | None = None,
+        window: int = 5,
+        full_map: bool = False,
+        coarse: bool = False,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -84,7 +92,7 @@ class CraftEnv(gym.Env):
         self.task = RULES.task(task)
         self.render_mode = render_mode
         self.world = CraftWorld(RULES)
-        self.observer = Observer(RULES, window=window, full_map=full_map, max_count=self.task.max_steps)
+        self.observer = Observer(RULES, window, full_map, coarse, max_count=self.task.max_steps)
         self.observation_space = self.observer.space
         self.action_space = spaces.Discrete(len(ACTION_NAMES))
         self.task_name = self.task.name

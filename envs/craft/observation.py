@@ -13,6 +13,11 @@ egocentric window     ``w*w*C``    one-hot cell kinds, row-major, the agent
                                    outside the grid reads as boundary
 inventory             ``I``        item counts, in ``rules.toml`` order
 facing                4            one-hot: DOWN, UP, LEFT, RIGHT
+coarse view           ``25*C``     the 25x25 region around the agent in
+(optional)                         5x5 blocks of 5x5 cells, each the max of
+                                   its cells' one-hot kinds (outside the
+                                   grid reads as boundary): the original
+                                   Craft features beside the window
 full map (optional)   ``s*s*C``    one-hot cell kinds of the whole grid
 agent (optional)      ``s*s``      one-hot agent cell
 ====================  ===========  =========================================
@@ -25,15 +30,37 @@ from gymnasium import spaces
 
 from .engine import Rules
 
+COARSE_REGION, COARSE_BLOCK = 25, 5  # the original Craft's coarse view
+COARSE_BLOCKS = (COARSE_REGION // COARSE_BLOCK) ** 2
+
+
+def _coarse_blocks(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per agent cell: which grid cells fall in each block of the coarse view, and which blocks leave the grid."""
+    cells = size * size
+    blocks = np.zeros((cells, COARSE_BLOCKS, cells), dtype=np.float32)
+    outside = np.zeros((cells, COARSE_BLOCKS), dtype=np.float32)
+    half, per_side = COARSE_REGION // 2, COARSE_REGION // COARSE_BLOCK
+    for position in range(cells):
+        row, col = divmod(position, size)
+        for b in range(COARSE_BLOCKS):
+            rows = row - half + COARSE_BLOCK * (b // per_side) + np.arange(COARSE_BLOCK)
+            cols = col - half + COARSE_BLOCK * (b % per_side) + np.arange(COARSE_BLOCK)
+            inside_rows, inside_cols = rows[(rows >= 0) & (rows < size)], cols[(cols >= 0) & (cols < size)]
+            blocks[position, b, (inside_rows[:, None] * size + inside_cols[None, :]).ravel()] = 1.0
+            outside[position, b] = float(len(inside_rows) < COARSE_BLOCK or len(inside_cols) < COARSE_BLOCK)
+    return blocks, outside
+
 
 class Observer:
     """Encodes world states into observation vectors (see the module docstring)."""
 
-    def __init__(self, rules: Rules, window: int = 5, full_map: bool = False, max_count: int = 500) -> None:
+    def __init__(
+        self, rules: Rules, window: int = 5, full_map: bool = False, coarse: bool = False, max_count: int = 500
+    ) -> None:
         if window < 1 or window % 2 == 0:
             raise ValueError(f"window must be an odd positive size (1, 3, 5, ...), got {window!r}")
         size, channels = rules.size, rules.n_kinds - 1
-        self.full_map = full_map
+        self.full_map, self.coarse = full_map, coarse
         self.onehot = np.zeros((rules.n_kinds, channels), dtype=np.float32)
         self.onehot[1:] = np.eye(channels, dtype=np.float32)
 
@@ -51,13 +78,16 @@ class Observer:
         self.window_end = window * window * channels
         self.inventory_end = self.window_end + len(rules.item_names)
         self.facing_end = self.inventory_end + 4
-        self.map_end = self.facing_end + (size * size * channels if full_map else 0)
+        self.coarse_end = self.facing_end + (COARSE_BLOCKS * channels if coarse else 0)
+        self.map_end = self.coarse_end + (size * size * channels if full_map else 0)
         self.size = self.map_end + (size * size if full_map else 0)
         self._window_offsets = np.arange(0, self.window_end, channels, dtype=np.int32)
         self._facing_rows = np.zeros((4, self.size), dtype=np.float32)
         self._facing_rows[np.arange(4), self.inventory_end + np.arange(4)] = 1.0
         self._version = -1  # of the grid that _grid_onehot encodes
-        self._map_offsets = np.arange(self.facing_end, self.map_end, channels, dtype=np.int32)
+        self._map_offsets = np.arange(self.coarse_end, self.map_end, channels, dtype=np.int32)
+        self._blocks, self._outside = _coarse_blocks(size)
+        self._boundary = rules.kind["boundary"] - 1  # its channel
 
         high = np.ones(self.size, dtype=np.float32)
         high[self.window_end : self.inventory_end] = max_count
@@ -79,8 +109,12 @@ class Observer:
         out = self._facing_rows[facing].copy()
         out[: self.window_end] = self._grid_onehot.take(self.window_cells[position], axis=0).ravel()
         out[self.window_end : self.inventory_end] = inventory
+        if self.coarse:
+            pooled = np.minimum(self._blocks[position] @ self._grid_onehot, 1.0)
+            pooled[:, self._boundary] = np.maximum(pooled[:, self._boundary], self._outside[position])
+            out[self.facing_end : self.coarse_end] = pooled.ravel()
         if self.full_map:
-            out[self.facing_end : self.map_end] = self._grid_onehot.ravel()
+            out[self.coarse_end : self.map_end] = self._grid_onehot.ravel()
             out[self.map_end + position] = 1.0
         return out
 
@@ -103,6 +137,10 @@ class Observer:
         self._scatter(flat, row + self._window_offsets, window)
         out[:, self.window_end : self.inventory_end] = inventories
         flat[row[:, 0] + self.inventory_end + facings] = 1.0
+        if self.coarse:
+            pooled = np.minimum(np.matmul(self._blocks[positions], self.onehot.take(grids, axis=0)), 1.0)
+            pooled[:, :, self._boundary] = np.maximum(pooled[:, :, self._boundary], self._outside[positions])
+            out[:, self.facing_end : self.coarse_end] = pooled.reshape(n, -1)
         if self.full_map:
             self._scatter(flat, row + self._map_offsets, grids)
             flat[row[:, 0] + self.map_end + positions] = 1.0

@@ -34,12 +34,14 @@ class CraftVectorEnv(VectorEnv):
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int, task: str = "get-gold", window: int = 5, full_map: bool = False) -> None:
+    def __init__(
+        self, num_envs: int, task: str = "get-gold", window: int = 5, full_map: bool = False, coarse: bool = False
+    ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be at least 1, got {num_envs!r}")
         self.num_envs = num_envs
         self.task = RULES.task(task)
-        self.observer = Observer(RULES, window=window, full_map=full_map, max_count=self.task.max_steps)
+        self.observer = Observer(RULES, window, full_map, coarse, max_count=self.task.max_steps)
         self.single_observation_space = self.observer.space
         self.single_action_space = spaces.Discrete(len(ACTION_NAMES))
         self.observation_space = batch_space(self.single_observation_space, num_envs)

@@ -102,6 +102,25 @@ def test_observation_layout():
     assert CraftEnv("make-stick").observation_space.shape == (293,)
 
 
+def test_coarse_view_pools_the_region_around_the_agent():
+    env = CraftEnv("get-gold", coarse=True)
+    obs, _ = env.reset(seed=2)
+    observer, world = env.observer, env.world
+    pooled = obs[observer.facing_end : observer.coarse_end].reshape(5, 5, RULES.n_kinds - 1)
+    row, col = world.row_col
+    for block_row in range(5):
+        for block_col in range(5):
+            expected = np.zeros(RULES.n_kinds - 1)
+            for r in range(row - 12 + 5 * block_row, row - 7 + 5 * block_row):
+                for c in range(col - 12 + 5 * block_col, col - 7 + 5 * block_col):
+                    inside = 0 <= r < RULES.size and 0 <= c < RULES.size
+                    kind = world.grid[r, c] if inside else RULES.kind["boundary"]
+                    if kind:
+                        expected[kind - 1] = 1
+            assert (pooled[block_row, block_col] == expected).all(), (block_row, block_col)
+    assert obs.shape == (293 + 275,) and obs in env.observation_space
+
+
 @pytest.mark.parametrize("bad", [5, -1, 2.0, True, "UP", np.array([1, 2]), None])
 def test_an_action_outside_the_space_is_refused_naming_the_space(bad):
     env = CraftEnv("get-wood")

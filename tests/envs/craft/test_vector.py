@@ -9,12 +9,18 @@ from ot_bench.validation import InvalidActionError
 
 
 @pytest.mark.parametrize(
-    ("task", "full_map"), [("get-gold", False), ("get-gem", True), ("make-bridge", False), ("get-wood", False)]
+    ("task", "views"),
+    [
+        ("get-gold", {}),
+        ("get-gem", {"full_map": True, "coarse": True}),
+        ("make-bridge", {"coarse": True}),
+        ("get-wood", {}),
+    ],
 )
-def test_same_transitions_as_the_single_env_for_the_same_seeds(task, full_map):
+def test_same_transitions_as_the_single_env_for_the_same_seeds(task, views):
     n, steps = 8, 1500
-    vector = CraftVectorEnv(n, task, full_map=full_map)
-    singles = [CraftEnv(task, full_map=full_map) for _ in range(n)]
+    vector = CraftVectorEnv(n, task, **views)
+    singles = [CraftEnv(task, **views) for _ in range(n)]
     obs, _ = vector.reset(seed=100)
     assert np.array_equal(obs, np.stack([env.reset(seed=100 + i)[0] for i, env in enumerate(singles)]))
     ended = [False] * n
