@@ -130,8 +130,7 @@ class LearnedOption(OptionTemplate):
     def execute(self, world: Any, observation: Any) -> Execution:
         elapsed = 0
         while elapsed < self.timeout:
-            choice = self.choices[int(self.policy(observation))]
-            execution = choice.execute(world, observation) if choice.precondition(world) else _idle(choice.name)
+            execution, _ = start(self.choices[int(self.policy(observation))], world, observation)
             try:
                 command = next(execution)
                 while True:
@@ -142,6 +141,13 @@ class LearnedOption(OptionTemplate):
                 pass
             if self.termination(world):
                 return
+
+
+def start(option: Option, world: Any, observation: Any) -> tuple[Execution, bool]:
+    """The option's execution, or where its precondition fails one step of doing nothing; and whether it failed."""
+    if option.precondition(world):
+        return option.execute(world, observation), False
+    return _idle(option.name), True
 
 
 def _idle(source: str) -> Execution:
@@ -169,8 +175,7 @@ def run_option(option: Option, env: gym.Env, observation: Any) -> OptionResult:
     :class:`Grant`), with ``info["precondition_failed"] = True``.
     """
     world = env.unwrapped
-    failed = not option.precondition(world)
-    execution = _idle(option.name) if failed else option.execute(world, observation)
+    execution, failed = start(option, world, observation)
     reward, duration = 0.0, 0
     terminated = truncated = False
     info: dict = {}

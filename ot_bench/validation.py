@@ -12,6 +12,12 @@ class InvalidActionError(ValueError):
     """An action outside the environment's action space (never clipped or wrapped)."""
 
 
+def check_render_mode(render_mode: str | None, metadata: dict) -> None:
+    """A ``render_mode`` the env does not support is refused, naming the ones it does."""
+    if render_mode is not None and render_mode not in metadata["render_modes"]:
+        raise ValueError(f"render_mode {render_mode!r} is not supported; use one of {metadata['render_modes']}")
+
+
 def discrete_action(action: object, space: spaces.Discrete, names: Sequence[str] = ()) -> int:
     """``action`` as a Python int if ``space`` contains it, else :class:`InvalidActionError` naming the space.
 

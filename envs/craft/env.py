@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ot_bench.validation import discrete_action
+from ot_bench.validation import check_render_mode, discrete_action
 
 from .engine import ACTION_NAMES, CraftWorld, Rules, generate
 from .observation import Observer
@@ -84,10 +84,7 @@ class CraftEnv(gym.Env):
         full_map: bool = False,
         coarse: bool = False,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode {render_mode!r} is not supported; use one of {self.metadata['render_modes']}"
-            )
+        check_render_mode(render_mode, self.metadata)
         self.rules = RULES
         self.task = RULES.task(task)
         self.render_mode = render_mode

@@ -9,6 +9,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from ot_bench.validation import check_render_mode
+
 from .engine import MAX_BLOCKS, Spec, StackingWorld
 
 SPEC = Spec.load()
@@ -98,8 +100,7 @@ class StackEnv(gym.Env):
             raise ValueError(f"place must be a block index from 0 to {n_blocks - 1} or None, got {place!r}")
         if reward_type not in ("sparse", "dense"):
             raise ValueError(f"reward_type must be 'sparse' or 'dense', got {reward_type!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r} is not supported; use {self.metadata['render_modes']}")
+        check_render_mode(render_mode, self.metadata)
         self.n_blocks, self.place, self.reward_type = n_blocks, place, reward_type
         self.render_mode, self.width, self.height = render_mode, width, height
         self.task_name = task_name(n_blocks, place)
