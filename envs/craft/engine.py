@@ -228,22 +228,35 @@ def generate(rules: Rules, task: Task, uniforms: np.ndarray) -> tuple[np.ndarray
 class CraftWorld:
     """One Craft world: the grid, the agent and its inventory, stepped one action at a time.
 
-    ``cells`` is a flat ``bytearray`` of cell kinds (row-major, ``size*size``)
-    and ``grid`` a numpy view of the same memory, so the hot path indexes
-    Python objects while observers read numpy arrays without a copy.
+    ``cells`` is a flat ``bytearray`` of cell kinds (row-major, ``size*size``);
+    ``grid`` (square) and ``flat`` are numpy views of the same memory, so the
+    hot path indexes Python objects while observers read numpy arrays without
+    a copy.  Change cells through the engine: ``version`` counts the changes.
     """
 
     def __init__(self, rules: Rules) -> None:
         self.rules = rules
         size = rules.size
         self.cells = bytearray(size * size)
-        self.grid = np.frombuffer(self.cells, dtype=np.uint8).reshape(size, size)
+        self._view_cells()
         self.inventory = np.zeros(len(rules.item_names), dtype=np.int64)
         self.position = 0  # flat cell index of the agent
         self.facing = DOWN
         self.steps = 0
         self.version = 0  # counts grid changes, so that observers can cache what they derive from the grid
         self._delta = (size, -size, -1, 1)  # DOWN, UP, LEFT, RIGHT on the flat grid
+
+    def _view_cells(self) -> None:
+        self.grid = np.frombuffer(self.cells, dtype=np.uint8).reshape(self.rules.size, self.rules.size)
+        self.flat = self.grid.reshape(-1)
+
+    def __getstate__(self) -> dict:
+        # The numpy views would be copied as separate arrays: rebuild them on the copy's own cells.
+        return {k: v for k, v in self.__dict__.items() if k not in ("grid", "flat")}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._view_cells()
 
     def reset(self, grid: np.ndarray, position: int, facing: int) -> None:
         self.cells[:] = grid.tobytes()

@@ -95,7 +95,6 @@ class CraftEnv(gym.Env):
         self.task_name = self.task.name
         self.last_gained: tuple[int, ...] = ()  # items that entered the inventory on the last step
         self._goal = RULES.item[self.task.goal]
-        self._flat = self.world.grid.reshape(-1)  # a view: always the current grid
         self._done = True
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
@@ -135,7 +134,7 @@ class CraftEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         world = self.world
-        return self.observer.encode_one(self._flat, world.position, world.facing, world.inventory, world.version)
+        return self.observer.encode_one(world.flat, world.position, world.facing, world.inventory, world.version)
 
     def render(self) -> np.ndarray | str | None:
         if self.render_mode == "rgb_array":

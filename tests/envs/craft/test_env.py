@@ -165,3 +165,22 @@ def test_trains_with_an_unmodified_stable_baselines3_algorithm():
     model.learn(total_timesteps=1_000)
     action, _ = model.predict(CraftEnv("get-wood").reset(seed=0)[0], deterministic=True)
     assert 0 <= int(action) < 5
+
+
+def test_copies_and_pickles_step_on_their_own_grid():
+    import copy
+    import pickle
+
+    actions = np.random.default_rng(5).integers(0, 5, 100).tolist()
+    for duplicate in (copy.deepcopy, lambda env: pickle.loads(pickle.dumps(env))):
+        env = CraftEnv("get-wood")
+        env.reset(seed=0)
+        clone = duplicate(env)
+        for action in actions:
+            a, b = env.step(action), clone.step(action)
+            assert np.array_equal(a[0], b[0]) and a[1:4] == b[1:4]
+            if a[2] or a[3]:
+                break
+        assert a[2], "the episode should have picked up wood, changing the grid"
+        assert clone.world.grid is not env.world.grid
+        assert np.array_equal(clone.world.flat, np.frombuffer(clone.world.cells, dtype=np.uint8))

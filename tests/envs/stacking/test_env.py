@@ -185,3 +185,15 @@ def test_headless_rendering_or_a_clear_error(backend):
         pytest.skip(f"no {backend} OpenGL context on this machine")
     frame = json.loads(result.stdout)
     assert frame["shape"] == [48, 64, 3] and frame["dtype"] == "uint8" and frame["spread"] > 0
+
+
+def test_a_deep_copy_steps_like_the_original():
+    import copy
+
+    env = StackEnv(2)
+    env.reset(seed=0)
+    clone = copy.deepcopy(env)
+    for action in np.random.default_rng(0).uniform(-1, 1, (50, 4)):
+        a, b = env.step(action), clone.step(action)
+        assert np.array_equal(a[0]["observation"], b[0]["observation"]) and a[1:4] == b[1:4]
+    assert clone.world.data is not env.world.data
