@@ -33,6 +33,9 @@ from ot_bench.wrappers import OptionPolicy, OptionTemplateWrapper, compose
 from .smdp_dqn import SMDPDQN, DQNConfig
 
 CONFIGS = Path(__file__).with_name("configs")
+CURVE_COLUMNS = (
+    "env_steps", "episodes", "level", "task", "success", "mean_return", "composed_success", "composed_return",
+)  # fmt: skip
 MEMORY_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones", "discounts")
 Callback = Callable[["HierarchicalLearner", dict[str, Any]], None]
 
@@ -49,6 +52,7 @@ class HierarchicalLearner:
 
     name = "hierarchical"
     top_down = True
+    curve_columns = CURVE_COLUMNS
 
     def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
         self.task, self.seed = task, seed

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -13,8 +14,10 @@ import numpy as np
 from gymnasium.envs.registration import load_env_creator
 
 from . import __version__
+from .data import load_toml
 from .io import atomic_write
 from .registry import UnknownNameError, World, make, resolve, worlds
+from .runs import RunDirectory
 
 
 class UsageError(Exception):
@@ -33,6 +36,16 @@ def _seed(text: str) -> int:
         value = -1
     if value < 0:
         raise argparse.ArgumentTypeError(f"invalid seed {text!r}: use a non-negative integer")
+    return value
+
+
+def _positive(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"invalid budget {text!r}: use a positive number of environment steps")
     return value
 
 
@@ -62,6 +75,15 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--level", type=int, help="act at this hierarchy level, with its option templates")
     demo.add_argument("--gif", type=_gif_path, metavar="PATH", help="also save the episode as an animated GIF")
     demo.add_argument("--quiet", action="store_true", help="print only the summary line")
+
+    train = commands.add_parser("train", help="train a reference learner on a task, into a run directory")
+    train.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/make-bridge")
+    train.add_argument("--learner", required=True, help="ours (option templates, top-down) or ovi (bottom-up)")
+    train.add_argument("--seed", type=_seed, default=0, help="run seed (default 0)")
+    train.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps, all levels (1M)")
+    train.add_argument("--out", type=Path, help="run directory (default runs/WORLD-TASK/LEARNER/seedS)")
+    train.add_argument("--config", type=Path, help="a TOML or JSON file of hyperparameters overriding the defaults")
+    train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     return parser
 
 
@@ -147,6 +169,52 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0 if info.get("is_success") else 1
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from .baselines import LEARNERS, make_learner
+
+    world, task = resolve(args.task)
+    overrides = _read_config(args.config) if args.config else {}
+    learner = make_learner(args.learner, args.task, overrides, args.seed)
+    out = args.out or Path("runs") / f"{world.name}-{task}" / args.learner / f"seed{args.seed}"
+    config = {"task": args.task, "learner": args.learner, "seed": args.seed, "hyperparameters": learner.config}
+    run = RunDirectory.create(out, config, resume=args.resume)
+    if args.resume and run.checkpoint.exists():
+        learner = LEARNERS[args.learner].load(run.checkpoint)
+    bar = tqdm(total=args.budget, initial=min(learner.env_steps, args.budget), unit="step", dynamic_ncols=True)
+
+    def on_evaluation(learner: object, point: dict) -> None:
+        bar.update(min(point["env_steps"], args.budget) - bar.n)
+        bar.set_postfix(episodes=point["episodes"], level=point["level"], task=point["task"], success=point["success"])
+        run.write_curve(learner.curve, learner.curve_columns)
+        learner.save(run.checkpoint)
+
+    started = time.perf_counter()
+    steps_before = learner.env_steps
+    learner.learn(args.budget, on_evaluation)
+    bar.close()
+    elapsed = time.perf_counter() - started
+    learner.save(run.checkpoint)
+    run.write_curve(learner.curve, learner.curve_columns)
+    metrics = {**learner.metrics(), "budget": args.budget, "wall_clock_s": round(elapsed, 1)}
+    metrics["steps_per_s"] = round((learner.env_steps - steps_before) / max(elapsed, 1e-9), 1)
+    run.write_metrics(metrics)
+    print(
+        f"{args.learner} on {args.task}, seed {args.seed}: "
+        f"{metrics['levels_learned']}/{metrics['levels']} levels learned, composed success {metrics['final_success']}, "
+        f"{learner.env_steps} steps, {learner.episodes} episodes -> {out}"
+    )
+    return 0
+
+
+def _read_config(path: Path) -> dict:
+    try:
+        return load_toml(path) if path.suffix == ".toml" else json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"cannot read --config {str(path)!r}: {error}") from None
+
+
 def _save_gif(frames: list[np.ndarray], path: Path, fps: int) -> None:
     from PIL import Image
 
@@ -162,11 +230,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "list":
             cmd_list(args)
             return 0
-        return cmd_demo(args)
+        return cmd_demo(args) if args.command == "demo" else cmd_train(args)
     except UsageError as error:
         print(error, file=sys.stderr)
         return 2
-    except ValueError as error:  # bad values found past parsing: an unknown task, a level out of range, ...
+    except (ValueError, FileExistsError, FileNotFoundError) as error:  # found past parsing: unknown task, ...
         print(f"ot-bench: error: {error}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # output piped into `head` and the like

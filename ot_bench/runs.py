@@ -14,6 +14,7 @@ import io
 import os
 import platform
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -95,11 +96,9 @@ class RunDirectory:
         with open(file, newline="") as f:
             return list(csv.DictReader(f))
 
-    def write_curve(self, rows: list[dict[str, Any]]) -> None:
-        if not rows:
-            return
+    def write_curve(self, rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
         text = io.StringIO()
-        writer = csv.DictWriter(text, fieldnames=list(rows[0]), lineterminator="\n")
+        writer = csv.DictWriter(text, fieldnames=list(columns), lineterminator="\n")
         writer.writeheader()
         writer.writerows(rows)
         with atomic_write(self.path / "curve.csv", "w") as f:

@@ -1,0 +1,68 @@
+"""`ot-bench train`: a run directory that resumes to the uninterrupted curve; bad input is one line, exit 2."""
+
+import json
+
+import pytest
+
+from ot_bench.cli import main
+
+FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2}
+
+
+@pytest.fixture
+def config_file(tmp_path):
+    path = tmp_path / "fast.json"
+    path.write_text(json.dumps(FAST))
+    return path
+
+
+def train(*argv: str) -> int:
+    return main(["train", "craft/make-stick", "--learner", "ours", *argv])
+
+
+def test_a_run_directory_records_config_curve_metrics_and_a_checkpoint(tmp_path, config_file, capsys):
+    out = tmp_path / "run"
+    assert train("--budget", "3000", "--out", str(out), "--config", str(config_file)) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["task"] == "craft/make-stick" and config["learner"] == "ours" and config["seed"] == 0
+    assert config["hyperparameters"]["gradient_steps"] == 2 and config["hyperparameters"]["memory_per_horizon"] == 20
+    assert config["git_commit"] and config["hardware"]["cpus"] and config["suite_version"]
+    rows = (out / "curve.csv").read_text().splitlines()
+    assert rows[0].startswith("env_steps,episodes,level,task,success") and len(rows) >= 3
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["env_steps"] >= 3000 and metrics["levels"] == 2 and "wall_clock_s" in metrics
+    assert (out / "checkpoint" / "learner.json").exists()
+    assert "ours on craft/make-stick, seed 0" in capsys.readouterr().out
+
+
+def test_resume_continues_to_the_uninterrupted_curve(tmp_path, config_file):
+    whole, parts = tmp_path / "whole", tmp_path / "parts"
+    assert train("--budget", "4000", "--out", str(whole), "--config", str(config_file)) == 0
+    assert train("--budget", "2000", "--out", str(parts), "--config", str(config_file)) == 0
+    assert train("--budget", "4000", "--out", str(parts), "--config", str(config_file), "--resume") == 0
+    assert (parts / "curve.csv").read_text() == (whole / "curve.csv").read_text()
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: ours, ovi"),
+        (["--budget", "0"], "invalid budget '0'"),
+        (["--resume"], "nothing to resume"),
+        (["--config", "missing.toml"], "cannot read --config"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, argv, expected):
+    argv = ["--out", str(tmp_path / "run"), *argv]
+    code = main(["train", "craft/make-stick", *(["--learner", "ours"] if "--learner" not in argv else []), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and expected in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_existing_run_is_not_overwritten(tmp_path, config_file, capsys):
+    out = tmp_path / "run"
+    assert train("--budget", "1000", "--out", str(out), "--config", str(config_file)) == 0
+    before = (out / "curve.csv").read_text()
+    assert train("--budget", "1000", "--out", str(out), "--config", str(config_file)) == 2
+    assert "already holds a run: pass --resume" in capsys.readouterr().err
+    assert (out / "curve.csv").read_text() == before
