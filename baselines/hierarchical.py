@@ -110,19 +110,7 @@ class HierarchicalLearner:
         return self.seed * 1_000 + index  # below EVALUATION_SEEDS, distinct per level
 
     def _new_agent(self, index: int, node: Node, env: gym.Env) -> SMDPDQN:
-        d = node.horizon or self.config["horizon_without_templates"]
-        c = self.config
-        dqn = DQNConfig(
-            memory_size=c["memory_per_horizon"] * d,
-            batch_fraction=c["batch_fraction"],
-            learn_every=c["learn_every_per_horizon"] * d,
-            learning_rate=c["learning_rate"],
-            gradient_steps=c["gradient_steps"],
-            epsilon_start=c["epsilon_start"],
-            epsilon_end=c["epsilon_end"],
-            epsilon_decay=c["epsilon_decay"],
-            hidden=c["hidden"],
-        )
+        dqn = DQNConfig.from_dict({key: self.config[key] for key in DQNConfig.__dataclass_fields__})
         return SMDPDQN(env.observation_space, env.action_space.n, dqn, seed=self.seed * 1_000 + index)
 
     def _node_env(self, level: int, node: Node, purpose: str) -> OptionTemplateWrapper:
@@ -181,12 +169,18 @@ class HierarchicalLearner:
             agents = {}
             for i, (task, agent) in enumerate(self.agents.items()):
                 torch.save(
-                    {"q": agent.q.state_dict(), "optimizer": agent.optimizer.state_dict()}, folder / f"agent{i}.pt"
+                    {
+                        "q": agent.q.state_dict(),
+                        "target": agent.target.state_dict(),
+                        "optimizer": agent.optimizer.state_dict(),
+                    },
+                    folder / f"agent{i}.pt",
                 )
                 memory = agent.memory
                 np.savez(folder / f"memory{i}.npz", **{name: getattr(memory, name) for name in MEMORY_FIELDS})
                 agents[task] = {
                     "file": i, "episodes": agent.episodes, "steps_since_learning": agent.steps_since_learning,
+                    "steps_since_target": agent.steps_since_target,
                     "memory_pos": memory.pos, "memory_full": memory.full, "rng": agent.rng.bit_generator.state,
                 }  # fmt: skip
             envs = {key: _jsonable(env.unwrapped.np_random.bit_generator.state) for key, env in self._envs.items()}
@@ -223,12 +217,14 @@ class HierarchicalLearner:
             agent = learner._new_agent(index, node, env)
             tensors = torch.load(path / f"agent{saved['file']}.pt", weights_only=True)
             agent.q.load_state_dict(tensors["q"])
+            agent.target.load_state_dict(tensors["target"])
             agent.optimizer.load_state_dict(tensors["optimizer"])
             with np.load(path / f"memory{saved['file']}.npz", allow_pickle=False) as memory:
                 for name in MEMORY_FIELDS:
                     getattr(agent.memory, name)[:] = memory[name]
             agent.memory.pos, agent.memory.full = saved["memory_pos"], saved["memory_full"]
             agent.episodes, agent.steps_since_learning = saved["episodes"], saved["steps_since_learning"]
+            agent.steps_since_target = saved["steps_since_target"]
             agent.rng.bit_generator.state = saved["rng"]
             learner.agents[node.task] = agent
         for key, rng_state in state["envs"].items():

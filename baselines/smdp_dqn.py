@@ -4,11 +4,10 @@ A template transition is discounted by ``gamma ** d`` (the expected horizon,
 seed A.2.3) and a primitive by ``gamma``, or, for option-value iteration, by
 ``gamma ** duration`` (the exact horizon): the caller passes the discount of
 each transition.  As in the seed: Adam, a replay memory, learning every fixed
-number of environment steps with a batch that is a share of the memory, and
-an exponentially decayed epsilon.  Each learning phase freezes a target copy
-of the network and takes ``gradient_steps`` steps towards the double-DQN
-target ``r + discount * Q_target(s', argmax_a' Q(s', a'))`` (zero past a
-terminal state).
+number of environment steps, and an exponentially decayed epsilon.  Each learning phase takes
+``gradient_steps`` steps towards the double-DQN target ``r + discount * Q_target(s', argmax_a' Q(s', a'))`` (zero past a
+terminal state), ``Q_target`` being a copy of the network refreshed every
+``target_every`` steps (by default at every phase).
 """
 
 from __future__ import annotations
@@ -27,9 +26,10 @@ from torch import nn
 @dataclass(frozen=True)
 class DQNConfig:
     memory_size: int  # transitions
-    batch_fraction: float  # batch size as a share of the memory
+    batch_size: int
     learn_every: int  # environment (primitive) steps between learning phases
     learning_rate: float
+    target_every: int = 0  # environment steps between copies of the target network (0: at every phase)
     gradient_steps: int = 20  # per learning phase
     epsilon_start: float = 1.0
     epsilon_end: float = 0.05
@@ -98,8 +98,11 @@ class SMDPDQN:
             config.memory_size, observation_space, spaces.Discrete(n_actions), device="cpu",
             handle_timeout_termination=False,
         )  # fmt: skip
+        self.target = q_network(int(np.prod(observation_space.shape)), n_actions, config.hidden)
+        self.target.load_state_dict(self.q.state_dict())
         self.episodes = 0
         self.steps_since_learning = 0
+        self.steps_since_target = 0
 
     @property
     def epsilon(self) -> float:
@@ -125,8 +128,12 @@ class SMDPDQN:
             np.array([terminated]), [{"discount": discount}],
         )  # fmt: skip
         self.steps_since_learning += duration
+        self.steps_since_target += duration
         if self.steps_since_learning >= self.config.learn_every:
             self.steps_since_learning = 0
+            if self.steps_since_target >= self.config.target_every:
+                self.steps_since_target = 0
+                self.target.load_state_dict(self.q.state_dict())
             self.learn()
 
     def end_episode(self) -> None:
@@ -136,11 +143,9 @@ class SMDPDQN:
         stored = self.memory.size()
         if stored == 0:
             return
-        target = q_network(self.q[0].in_features, self.n_actions, self.config.hidden)
-        target.load_state_dict(self.q.state_dict())
-        batch_size = max(1, int(self.config.batch_fraction * self.config.memory_size))
+        target = self.target
         for _ in range(self.config.gradient_steps):
-            batch = self.memory.sample(min(batch_size, stored))
+            batch = self.memory.sample(min(self.config.batch_size, stored))
             with torch.no_grad():  # double DQN: the online network picks, the frozen copy values
                 pick = self.q(batch.next_observations).argmax(dim=1, keepdim=True)
                 best_next = target(batch.next_observations).gather(1, pick)

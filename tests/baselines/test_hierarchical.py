@@ -8,7 +8,7 @@ import ot_bench
 from ot_bench.baselines import LEARNERS, make_learner
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 
-FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2}
+FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2, "learn_every": 50, "memory_size": 2_000}
 
 
 def test_learning_order_is_top_down_for_ours_and_bottom_up_for_ovi():
@@ -24,7 +24,7 @@ def test_learning_order_is_top_down_for_ours_and_bottom_up_for_ovi():
 
 def test_the_update_target_uses_each_transitions_discount():
     space = ot_bench.make("craft/make-stick", level=1).observation_space
-    config = DQNConfig(memory_size=4, batch_fraction=1.0, learn_every=10**9, learning_rate=0.0, gradient_steps=1)
+    config = DQNConfig(memory_size=4, batch_size=4, learn_every=10**9, learning_rate=0.0, gradient_steps=1)
     agent = SMDPDQN(space, 6, config, seed=0)
     obs = np.zeros(space.shape, dtype=np.float32)
     agent.observe(obs, 0, 1.0, obs, False, 0.5, 40)

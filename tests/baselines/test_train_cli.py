@@ -6,7 +6,7 @@ import pytest
 
 from ot_bench.cli import main
 
-FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2}
+FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2, "learn_every": 50, "memory_size": 2_000}
 
 
 @pytest.fixture
@@ -25,7 +25,7 @@ def test_a_run_directory_records_config_curve_metrics_and_a_checkpoint(tmp_path,
     assert train("--budget", "3000", "--out", str(out), "--config", str(config_file)) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["task"] == "craft/make-stick" and config["learner"] == "ours" and config["seed"] == 0
-    assert config["hyperparameters"]["gradient_steps"] == 2 and config["hyperparameters"]["memory_per_horizon"] == 20
+    assert config["hyperparameters"]["gradient_steps"] == 2 and config["hyperparameters"]["memory_size"] == 2000
     assert config["git_commit"] and config["hardware"]["cpus"] and config["suite_version"]
     rows = (out / "curve.csv").read_text().splitlines()
     assert rows[0].startswith("env_steps,episodes,level,task,success") and len(rows) >= 3
