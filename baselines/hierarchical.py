@@ -89,7 +89,7 @@ class HierarchicalLearner:
         agent = self.agents.get(node.task) or self._new_agent(index, node, env)
         self.agents[node.task] = agent
         while self.env_steps < budget:
-            observation, _ = env.reset(seed=self._episode_seed(index) if agent.episodes == 0 else None)
+            observation, _ = env.reset(seed=self._level_seed(index) if agent.episodes == 0 else None)
             done = False
             while not done:
                 action = agent.act(observation)
@@ -106,12 +106,13 @@ class HierarchicalLearner:
                 if self._evaluate(level, node, callback) >= self.config["promote_at"]:
                     return
 
-    def _episode_seed(self, index: int) -> int:
-        return self.seed * 1_000 + index  # below EVALUATION_SEEDS, distinct per level
+    def _level_seed(self, index: int) -> int:
+        """Seeds a level's agent and its first training world: distinct per level, below EVALUATION_SEEDS."""
+        return self.seed * 1_000 + index
 
     def _new_agent(self, index: int, node: Node, env: gym.Env) -> SMDPDQN:
         dqn = DQNConfig.from_dict({key: self.config[key] for key in DQNConfig.__dataclass_fields__})
-        return SMDPDQN(env.observation_space, env.action_space.n, dqn, seed=self.seed * 1_000 + index)
+        return SMDPDQN(env.observation_space, env.action_space.n, dqn, seed=self._level_seed(index))
 
     def _node_env(self, level: int, node: Node, purpose: str) -> OptionTemplateWrapper:
         """The node's SMDP; bottom-up, the templates give way to the options already learned below."""

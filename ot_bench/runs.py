@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import datetime
 import io
+import json
 import os
 import platform
 import subprocess
@@ -85,8 +86,6 @@ class RunDirectory:
 
     @property
     def config(self) -> dict[str, Any]:
-        import json
-
         return json.loads((self.path / "config.json").read_text())
 
     def curve(self) -> list[dict[str, str]]:
