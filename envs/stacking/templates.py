@@ -61,10 +61,19 @@ def _near(a: np.ndarray, b: np.ndarray, distance: float) -> bool:
     return bool(np.linalg.norm(a - b) < distance)
 
 
+def _grasp_point(env: StackEnv, i: int) -> np.ndarray:
+    """Where the gripper centre sits when it holds block ``i``."""
+    return _block(env, i) + np.array([0.0, 0.0, _C["grasp_offset"]])
+
+
+def _goal_xy_error(env: StackEnv, i: int) -> float:
+    return float(np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2]))
+
+
 def holding(env: StackEnv, i: int) -> bool:
     """Fingers closed on block ``i``, which sits between them."""
     opening = env.world.fingers.mean()
-    offset = env.world.gripper_position - _block(env, i) - (0.0, 0.0, _C["grasp_offset"])
+    offset = env.world.gripper_position - _grasp_point(env, i)
     return _HALF - 0.008 <= opening <= _HALF + 0.004 and np.abs(offset).max() < 0.02
 
 
@@ -97,14 +106,13 @@ def _lifted(env: StackEnv, i: int) -> bool:
 
 
 def _over_goal(env: StackEnv, i: int) -> bool:
-    return holding(env, i) and bool(np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2]) < _C["reach"])
+    return holding(env, i) and _goal_xy_error(env, i) < _C["reach"]
 
 
 def _releasable(env: StackEnv, i: int) -> bool:
     """Block ``i`` held above its goal (or lowered onto it, a little off), or at its goal and not yet let go."""
     if holding(env, i):
-        xy_error = np.linalg.norm(_block(env, i)[:2] - env.goal[i][:2])
-        return _over_goal(env, i) or (xy_error < _C["place_tolerance"] and not _lifted(env, i))
+        return _over_goal(env, i) or (_goal_xy_error(env, i) < _C["place_tolerance"] and not _lifted(env, i))
     return in_place(env, i) and not placed(env, i)
 
 
@@ -124,7 +132,7 @@ def _move_above(env: StackEnv, i: int) -> np.ndarray:
 
 
 def _grasp(env: StackEnv, i: int) -> np.ndarray:
-    target = _block(env, i) + np.array([0.0, 0.0, _C["grasp_offset"]])
+    target = _grasp_point(env, i)
     if env.world.fingers.mean() > _HALF + 0.006 and not _near(env.world.gripper_position, target, 0.006):
         return _toward(env, target, 1.0)
     return _toward(env, target, -1.0)
