@@ -1,5 +1,5 @@
 """The worlds of ot-bench, one folder each (imported as ``ot_bench.envs``); importing registers them."""
 
-from . import craft, stacking
+from . import craft, football, stacking
 
-__all__ = ["craft", "stacking"]
+__all__ = ["craft", "football", "stacking"]

@@ -1,0 +1,63 @@
+"""Football, 11 vs 11, on pymunk (PettingZoo and Gymnasium), with GRF's conventions and option templates.
+
+Folder map: ``football.toml`` (pitch, physics, players, ball, rules, the AI's
+parameters), ``scenarios.toml`` (formation and scenarios), ``hyperparameters.toml``
+(the seed's Table 10), ``engine.py`` (the game on pymunk), ``ai.py`` (the
+built-in AI), ``match.py`` (game + AI + rewards), ``observation.py``,
+``render.py``, ``env.py`` (the PettingZoo env; its docstring is the card),
+``team.py`` (the Gymnasium team env), ``templates.py`` (option templates and
+the hierarchy), ``expert.py`` (the scripted attack/defend policy).
+
+Importing :mod:`ot_bench` registers the PettingZoo ``ot_bench/football-v0``
+(``pettingzoo.make("parallel", ...)`` or ``"aec"``) and the Gymnasium
+``ot_bench/FootballTeam-{Easy,Medium,Hard}-v0`` (and ``-Attack-`` variants of
+the hierarchy's second level).
+"""
+
+import gymnasium as gym
+import pettingzoo
+
+from ot_bench.registry import World, register_world
+
+from .ai import DIFFICULTIES, BuiltinAI
+from .engine import ACTIONS, FootballGame, Scenario, scenario_names
+from .env import FootballParallelEnv, env, parallel_env, raw_env
+from .expert import FootballExpert
+from .team import FootballTeamEnv, task_name
+from .templates import HYPERPARAMETERS, hierarchy, template
+
+__all__ = [
+    "ACTIONS", "DIFFICULTIES", "HYPERPARAMETERS", "BuiltinAI", "FootballExpert", "FootballGame",
+    "FootballParallelEnv", "FootballTeamEnv", "Scenario", "env", "env_id", "parallel_env", "raw_env",
+    "scenario_names",
+]  # fmt: skip
+
+PETTINGZOO_ID = "ot_bench/football-v0"
+_KWARGS = {task_name(level, kind): {"difficulty": level, "task": kind} for kind in ("game", "attack") for level in DIFFICULTIES}
+
+
+def env_id(task: str) -> str:
+    """``"easy"`` -> ``"ot_bench/FootballTeam-Easy-v0"``; ``"easy-attack"`` -> ``"ot_bench/FootballTeam-Easy-Attack-v0"``."""
+    if task not in _KWARGS:
+        raise ValueError(f"unknown football task {task!r}; valid tasks: {', '.join(_KWARGS)}")
+    return "ot_bench/FootballTeam-" + "-".join(part.capitalize() for part in task.split("-")) + "-v0"
+
+
+WORLD = World(
+    name="football",
+    description="11-vs-11 football on pymunk (GRF's conventions): the agent plays a whole team against the AI",
+    tasks=tuple(_KWARGS),
+    env_id=env_id,
+    hierarchy=hierarchy,
+    template=template,
+    max_steps=lambda task: Scenario.load("full_game").steps,
+    expert=FootballExpert,
+)
+
+for _task, _kwargs in _KWARGS.items():
+    if env_id(_task) not in gym.registry:
+        gym.register(id=env_id(_task), entry_point="ot_bench.envs.football.team:FootballTeamEnv", kwargs=_kwargs)
+if PETTINGZOO_ID not in pettingzoo.parallel_registry:
+    pettingzoo.register("parallel", PETTINGZOO_ID, "ot_bench.envs.football.env:parallel_env")
+    pettingzoo.register("aec", PETTINGZOO_ID, "ot_bench.envs.football.env:env")
+register_world(WORLD)

@@ -1,0 +1,204 @@
+"""The built-in AI: plays any player that no agent controls, for either team, with GRF's 19 actions.
+
+One decision for a whole team at a time, in numpy, in the team's own frame
+(attacking +x).  Off the ball, players keep their role's place in a team
+shape that slides with the ball; the nearest players press an opponent ball
+carrier and chase a free ball; defenders lean towards the nearest attacker;
+the goalkeeper guards the line between the ball and his goal.  On the ball,
+the carrier shoots in range, passes to the most open teammate when an
+opponent closes in, and otherwise dribbles towards goal around the nearest
+opponent, sprinting in open space.
+
+Difficulty (GRF's easy 0.05, medium 0.6, hard 0.95) interpolates the
+parameters of ``football.toml``'s ``[ai]`` table: how often a player
+re-decides (reaction time), the chance that a decision is a random move,
+how far and how many players press, and the noise of passes and shots.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .engine import (
+    DRIBBLE,
+    HIGH_PASS,
+    IDLE,
+    LONG_PASS,
+    NORMAL,
+    RELEASE_DIRECTION,
+    RELEASE_SPRINT,
+    RULES,
+    SHORT_PASS,
+    SHOT,
+    SPRINT,
+    MAX_TEAM,
+    FootballGame,
+)
+
+_AI = RULES["ai"]
+DIFFICULTIES: dict[str, float] = dict(_AI["difficulty"])
+# Direction actions by octant of the angle (0, pi/4, ..., 7pi/4) in the team frame: right, bottom_right, ...
+_OCTANT_ACTION = np.array([5, 6, 7, 8, 1, 2, 3, 4])
+_ARRIVED = 0.012  # a player this close to his target stops
+_AIM = math.cos(math.pi / 8)  # a carrier passes once he faces his receiver this closely
+
+
+def direction_action(vectors: np.ndarray) -> np.ndarray:
+    """The direction actions (1..8) nearest to the team-frame ``vectors`` (n, 2)."""
+    octant = np.rint(np.arctan2(vectors[:, 1], vectors[:, 0]) / (np.pi / 4)).astype(np.int64) % 8
+    return _OCTANT_ACTION[octant]
+
+
+@dataclass(frozen=True)
+class AIParameters:
+    difficulty: float
+    reaction_steps: int
+    decision_noise: float
+    press_distance: float
+    pressers: int
+    pass_noise: float
+    shot_noise: float
+    shot_range: float
+
+    @classmethod
+    def at(cls, difficulty: float) -> AIParameters:
+        if not 0.0 <= difficulty <= 1.0:
+            raise ValueError(f"difficulty must be in [0, 1] (easy 0.05, medium 0.6, hard 0.95), got {difficulty}")
+
+        def value(key: str) -> float:
+            low, high = _AI[key]
+            return float(low + (high - low) * difficulty)
+
+        return cls(
+            difficulty=difficulty,
+            reaction_steps=max(1, round(value("reaction_steps"))),
+            decision_noise=value("decision_noise"),
+            press_distance=value("press_distance"),
+            pressers=max(1, round(value("pressers"))),
+            pass_noise=value("pass_noise"),
+            shot_noise=value("shot_noise"),
+            shot_range=value("shot_range"),
+        )
+
+
+class BuiltinAI:
+    """The game's own players for one team at one difficulty: :meth:`act` gives every team player's action."""
+
+    def __init__(self, difficulty: float | str, team: int, seed: int | None = None) -> None:
+        level = DIFFICULTIES.get(difficulty, difficulty) if isinstance(difficulty, str) else difficulty
+        if isinstance(level, str):
+            raise ValueError(f"unknown difficulty {difficulty!r}; use one of {', '.join(DIFFICULTIES)} or a number")
+        self.parameters = AIParameters.at(float(level))
+        self.team = team
+        self.rng = np.random.default_rng(seed)
+        self._stagger = np.arange(MAX_TEAM)
+
+    def seed(self, seed: int | None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def configure(self, game: FootballGame, players: np.ndarray) -> None:
+        """Give the AI's kick noise to ``players`` (world indices), the ones it plays."""
+        game.extra_pass_noise[players] = self.parameters.pass_noise
+        game.extra_shot_noise[players] = self.parameters.shot_noise
+
+    def act(self, game: FootballGame) -> np.ndarray:
+        """One action per player of the team (in the team's order)."""
+        p = self.parameters
+        mine, theirs = game.team_slices[self.team], game.team_slices[1 - self.team]
+        sign = 1.0 if self.team == 0 else -1.0
+        own, other = game.position[mine] * sign, game.position[theirs] * sign
+        ball = game.ball[:2] * sign
+        ball_ahead = ball + game.ball_velocity[:2] * (sign * 4)
+        owner_team = game.owner_team
+        roles = game.roles[mine]
+        keeper = roles == 0
+        gaps = own[:, None, :] - other[None, :, :]
+        gaps2 = np.einsum("ijk,ijk->ij", gaps, gaps)  # squared distances, own players x opponents
+        to_ball2 = np.einsum("ij,ij->i", own - ball, own - ball)
+        to_ball2[keeper] = np.inf  # the keeper neither presses nor chases outside his box
+
+        # Off the ball: the team shape, sliding with the ball and leaning forward with possession.
+        attacking = owner_team == self.team
+        target = game.start_frame[mine].copy()
+        target[:, 0] = np.clip(target[:, 0] + _AI["line_shift"] * (ball[0] + 0.3 * attacking), -0.95, 0.9)
+        target[:, 1] += 0.25 * (ball[1] - target[:, 1])
+        if owner_team == 1 - self.team:
+            defenders = (roles >= 1) & (roles <= 4)
+            marking = other[np.argmin(gaps2, axis=1)] - (0.03, 0.0)
+            target[defenders] = 0.5 * target[defenders] + 0.5 * marking[defenders]
+            order = np.argsort(to_ball2)[: p.pressers]
+            chasers = order[to_ball2[order] < p.press_distance**2]
+            target[chasers if len(chasers) else order[:1]] = ball - (0.01, 0.0)  # someone always steps up
+        elif owner_team < 0:
+            ahead2 = np.einsum("ij,ij->i", own - ball_ahead, own - ball_ahead)
+            ahead2[keeper] = np.inf
+            kicker = game.last_toucher - mine.start
+            if 0 <= kicker < len(ahead2) and game.last_touch_team == self.team:
+                ahead2[kicker] = np.inf  # not the passer after his own pass
+            target[np.argmin(ahead2)] = ball_ahead
+        line = _AI["keeper_line"] / max(math.hypot(ball[0] + 1.0, ball[1]), 1e-9)
+        guard = (-1.0 + (ball[0] + 1.0) * line, min(max(ball[1] * line, -0.04), 0.04))
+        in_box = owner_team < 0 and ball[0] < -0.83 and abs(ball[1]) < 0.24
+        target[keeper] = ball_ahead if in_box else guard  # a loose ball in his box: the keeper comes for it
+
+        offset = target - own
+        distance2 = np.einsum("ij,ij->i", offset, offset)
+        want = np.where(distance2 > _ARRIVED**2, direction_action(offset), 0)
+        actions = self._steer(game, mine, want, distance2 > 0.12**2)
+        if attacking:
+            index = game.owner - mine.start
+            actions[index] = self._carry(game, index, own, other, gaps2)
+        # Reaction time: a player re-decides every few steps, staggered; in between his sticky actions run on.
+        actions[(game.steps + self._stagger[: len(actions)]) % p.reaction_steps != 0] = IDLE
+        if p.decision_noise > 0:
+            noisy = self.rng.random(len(actions)) < p.decision_noise
+            actions[noisy] = self.rng.integers(1, 9, int(noisy.sum()))
+        return actions
+
+    @staticmethod
+    def _steer(game: FootballGame, players: slice, want: np.ndarray, sprint: np.ndarray) -> np.ndarray:
+        """Set the wanted direction first; once it is set, switch sprint on or off as wanted."""
+        direction, sprinting = game.direction[players], game.sprinting[players]
+        toggle = np.where(sprint & ~sprinting, SPRINT, np.where(~sprint & sprinting, RELEASE_SPRINT, IDLE))
+        steer = np.where(want == 0, RELEASE_DIRECTION, want)
+        return np.where(direction != want, steer, toggle)
+
+    def _carry(self, game: FootballGame, index: int, own: np.ndarray, other: np.ndarray, gaps2: np.ndarray) -> int:
+        """The ball carrier's action (``index`` into the team): shoot, pass when pressed or (in his own half) a
+        teammate is clearly better placed, or dribble on."""
+        me = own[index]
+        player = game.team_slices[self.team].start + index
+        to_goal = math.hypot(1.0 - me[0], me[1])
+        if to_goal < self.parameters.shot_range and game.mode == NORMAL:
+            return SHOT
+        ahead = other - me
+        gaps = np.sqrt(gaps2[index])
+        pressed = bool(np.any((gaps < _AI["pressure_distance"]) & (ahead[:, 0] > -0.01)))
+        if len(own) > 1:
+            space = np.sqrt(gaps2.min(axis=1)) if len(other) else np.full(len(own), 0.2)
+            value = np.minimum(space, 0.2) + 0.5 * (own[:, 0] - me[0])
+            value[index] = -np.inf
+            best = int(np.argmax(value))
+            own_space = min(float(gaps.min()) if len(gaps) else 0.2, 0.2)
+            better = value[best] > own_space + _AI["pass_margin"] and me[0] < 0  # build up; go direct upfield
+            if pressed or better or game.mode != NORMAL:
+                offset = own[best] - me
+                distance = math.hypot(offset[0], offset[1])
+                facing = game.facing[player] * game.sign[player]
+                if offset @ facing < _AIM * distance:  # turn towards him first
+                    return int(direction_action(offset[None])[0])
+                return SHORT_PASS if distance < 0.3 else LONG_PASS if distance < 0.6 else HIGH_PASS
+        near = int(np.argmin(gaps)) if len(gaps) else -1
+        heading = np.array([1.0 - me[0], -me[1]]) / max(to_goal, 1e-9)
+        if near >= 0 and gaps[near] < 0.1 and ahead[near, 0] > 0:
+            heading[1] -= 0.8 * (np.sign(ahead[near, 1]) or 1.0)
+        wanted = int(direction_action(heading[None])[0])
+        if game.direction[player] != wanted:
+            return wanted
+        open_space = near < 0 or gaps[near] > 0.08
+        if open_space != bool(game.sprinting[player]):
+            return SPRINT if open_space else RELEASE_SPRINT
+        return DRIBBLE if not open_space and not game.dribbling[player] else IDLE

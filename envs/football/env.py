@@ -1,0 +1,234 @@
+"""# Football (11 vs 11, pymunk)
+
+A football game with Google Research Football's pitch, actions, observations
+and rules, written on pymunk: deterministic, pip-installable, headless, and
+two orders of magnitude faster than GRF.
+
+| | |
+|---|---|
+| Import | ``from ot_bench.envs.football import parallel_env`` (also ``env``, ``raw_env``) |
+| Registered | ``pettingzoo.make("parallel", "ot_bench/football-v0")`` and ``("aec", ...)`` |
+| Actions | ``Discrete(19)`` per agent: GRF's default action set |
+| Observations | ``Box(-2, 2, (115,), float32)`` per agent ("simple115"), or GRF's raw dict |
+| Agents | ``left_0 .. left_{k-1}`` and ``right_0 .. right_{m-1}``: ``k`` and ``m`` controlled players |
+
+## Agents
+
+``left_players`` (default 11) and ``right_players`` (default 0) agents drive
+players of each team; the built-in AI plays every other player.  With one
+agent for a team, it drives the team's *active* player (its ball carrier,
+else its player nearest the ball), as in GRF; with ``k > 1`` agents, agent
+``i`` drives the team's ``i``-th player in the scenario's order (roles GK,
+CB, CB, LB, RB, DM, CM, LM, AM, RM, CF in the full game).
+
+## Action Space
+
+``Discrete(19)``, GRF's ids: 0 idle; 1-8 left, top_left, top, top_right,
+right, bottom_right, bottom, bottom_left; 9 long_pass; 10 high_pass;
+11 short_pass; 12 shot; 13 sprint; 14 release_direction; 15 release_sprint;
+16 sliding; 17 dribble; 18 release_dribble.  Directions, sprint and
+dribble are sticky.  Actions are read in the agent's team frame ("right"
+always runs towards the goal the team attacks).  Passes go to the teammate
+best placed along the passer's direction (short: near, long and high: far);
+a shot aims inside the far post.  A wrong id, or a missing action for a live
+agent, raises an error naming the agent and the valid ids.
+
+## Observation Space
+
+``observation_type="simple115"`` (default): GRF's 115-float vector from the
+agent's team's side (mirrored for the right team, which therefore also
+attacks towards (1, 0)): own players' positions and directions (22 + 22), the
+opponents' (22 + 22), ball position and direction (3 + 3), ownership one-hot
+(none, own, opponent), the agent's player one-hot (11), game mode one-hot (7:
+normal, kickoff, goal_kick, free_kick, corner, throw_in, penalty); padded
+with -1 for teams under 11.  ``"raw"``: GRF's raw dict (``ball``,
+``ball_direction``, ``ball_owned_team``, ``left_team``, ``right_team_roles``,
+``sticky_actions``, ``score``, ``steps_left``, ``game_mode`` ...; own team as
+``left_team``).  The pitch spans x in [-1, 1], y in [-0.42, 0.42] ("top"
+is -y); goals at x = +-1 span y in [-0.044, 0.044].
+
+## Rewards
+
+``rewards="scoring"``: +1 to every agent of the team that scores, -1 to
+every agent of the other.  ``"scoring,checkpoints"`` adds GRF's checkpoint
+shaping: ten rewards of 0.1 for carrying the ball closer to the opponents'
+goal, each paid once per episode (a goal pays the ones not yet collected).
+
+## Starting State
+
+The full game starts with a kickoff by the left team from GRF's positions of
+a 4-2-3-1; academy scenarios start from their own positions (``scenario``:
+``full_game``, ``empty_goal``, ``3_vs_1_with_keeper``; see ``scenarios.toml``).
+
+## Episode End
+
+Termination: the full game ends at full time (3000 steps; half time, with a
+kickoff by the other team, at 1500); academy scenarios end at a goal, when
+the ball goes out, when the attacking team loses the ball, or after 400 steps.
+Truncation: after ``max_cycles`` steps (default: the scenario's length).
+
+## Rules
+
+Kickoffs, goals, throw-ins, goal kicks and corners (a set-piece taker holds
+the ball until he kicks; opponents keep 0.12 away; after 25 steps he plays a
+short pass), tackles (an opponent within 0.02 wins the ball with a chance
+per step, lower against a dribbler), sliding tackles (longer reach, the
+slider is down for 8 steps), goalkeeper saves (a keeper in his box reaches
+farther and higher; fast shots are parried more often than caught), and
+offside in the full game (a player beyond the second-last opponent when a
+teammate passes, receiving that pass, gives away a free kick).  No fouls or
+cards; penalties do not occur.
+
+## Arguments
+
+``parallel_env(difficulty="easy", scenario="full_game", left_players=11,
+right_players=0, observation_type="simple115", rewards="scoring",
+max_cycles=None, render_mode=None, teammate_difficulty=1.0)``.
+``difficulty``: the right team's built-in AI, ``"easy"`` (0.05),
+``"medium"`` (0.6), ``"hard"`` (0.95) or a number in [0, 1];
+``teammate_difficulty`` plays the left team's uncontrolled players.
+``render_mode="rgb_array"``: top-down frames.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import OrderEnforcingWrapper, parallel_to_aec
+
+from ot_bench.validation import InvalidActionError, check_render_mode
+
+from .engine import ACTIONS, LEFT, RIGHT
+from .match import TEAM_NAMES, Match
+from .observation import Observer, observation_space
+from .render import rgb_frame
+
+
+class FootballParallelEnv(ParallelEnv):
+    """The football game as a PettingZoo ``ParallelEnv``; the module docstring is its card."""
+
+    metadata = {"name": "football_v0", "render_modes": ["rgb_array"], "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(
+        self,
+        difficulty: float | str = "easy",
+        scenario: str = "full_game",
+        left_players: int = 11,
+        right_players: int = 0,
+        observation_type: str = "simple115",
+        rewards: str = "scoring",
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        teammate_difficulty: float | str = 1.0,
+    ) -> None:
+        check_render_mode(render_mode, self.metadata)
+        self.match = Match(scenario, difficulty, (left_players, right_players), rewards, teammate_difficulty)
+        self.game = self.match.game
+        self.render_mode = render_mode
+        self.max_cycles = self.game.scenario.steps if max_cycles is None else int(max_cycles)
+        if self.max_cycles < 1:
+            raise ValueError(f"max_cycles must be at least 1, got {max_cycles}")
+        self.observers = tuple(Observer(self.game, team, observation_type) for team in (LEFT, RIGHT))
+        self.team_agents = tuple(
+            [f"{TEAM_NAMES[team]}_{i}" for i in range(count)] for team, count in enumerate((left_players, right_players))
+        )
+        self.possible_agents = self.team_agents[LEFT] + self.team_agents[RIGHT]
+        self.agents: list[str] = []
+        sizes = (self.game.n_left, self.game.n_right)
+        self.observation_spaces = {
+            agent: observation_space(observation_type, sizes[team], sizes[1 - team])
+            for team in (LEFT, RIGHT)
+            for agent in self.team_agents[team]
+        }
+        self.action_spaces = {agent: spaces.Discrete(len(ACTIONS)) for agent in self.possible_agents}
+        self._no_action = np.zeros(0, dtype=np.int64)
+
+    def observation_space(self, agent: str) -> spaces.Space:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self.action_spaces[agent]
+
+    @property
+    def action_names(self) -> tuple[str, ...]:
+        return ACTIONS
+
+    def reset(self, seed: int | None = None, options: dict | None = None) -> tuple[dict, dict]:
+        self.match.reset(seed)
+        self.agents = list(self.possible_agents)
+        return self._observations(), {agent: {} for agent in self.agents}
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise RuntimeError("the episode is over; call reset()")
+        per_team = []
+        for team in (LEFT, RIGHT):
+            names = self.team_agents[team]
+            missing = [agent for agent in names if agent not in actions]
+            if missing:
+                raise InvalidActionError(
+                    f"no action for agent {missing[0]!r}; every live agent needs an action in 0..{len(ACTIONS) - 1}"
+                )
+            given = np.array([_action_id(actions[agent], agent) for agent in names], dtype=np.int64)
+            per_team.append(self.match.check_actions(team, given, names) if names else self._no_action)
+        events, team_rewards = self.match.step(*per_team)
+        game_over = self.game.done
+        truncated = not game_over and self.game.steps >= self.max_cycles
+        rewards = {agent: float(team_rewards[team]) for team in (LEFT, RIGHT) for agent in self.team_agents[team]}
+        observations = self._observations()
+        terminations = dict.fromkeys(self.agents, game_over)
+        truncations = dict.fromkeys(self.agents, truncated)
+        score = self.game.score.tolist()
+        infos = {agent: {"score": score, "goal": events.goal, "game_mode": self.game.mode} for agent in self.agents}
+        if game_over or truncated:
+            self.agents = []
+        return observations, rewards, terminations, truncations, infos
+
+    def _observations(self) -> dict[str, Any]:
+        observations: dict[str, Any] = {}
+        for team in (LEFT, RIGHT):
+            names, observer = self.team_agents[team], self.observers[team]
+            if not names:
+                continue
+            indices = self.match.controlled_players(team) - self.game.team_players[team][0]
+            if observer.kind == "raw":
+                observations.update({agent: observer.raw(int(i)) for agent, i in zip(names, indices, strict=True)})
+            else:
+                observations.update(zip(names, observer.for_players(indices), strict=True))
+        return observations
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        return rgb_frame(self.game)
+
+    def close(self) -> None:
+        pass
+
+
+def _action_id(action: Any, agent: str) -> int:
+    integer = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
+    integer |= isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer)
+    if not integer:
+        raise InvalidActionError(
+            f"agent {agent!r}: action {action!r} is not an action id; valid ids are 0 to {len(ACTIONS) - 1}"
+        )
+    return int(action)
+
+
+def parallel_env(**kwargs: Any) -> FootballParallelEnv:
+    """The parallel env (see the module card for the arguments)."""
+    return FootballParallelEnv(**kwargs)
+
+
+def raw_env(**kwargs: Any):  # noqa: ANN201 - an AECEnv from PettingZoo's conversion
+    """The AEC env: the parallel game taken one agent at a time."""
+    return parallel_to_aec(FootballParallelEnv(**kwargs))
+
+
+def env(**kwargs: Any):  # noqa: ANN201
+    """The AEC env with PettingZoo's order checks, the usual entry point."""
+    return OrderEnforcingWrapper(raw_env(**kwargs))

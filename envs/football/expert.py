@@ -1,0 +1,40 @@
+"""The scripted football policy: attack when the team has the ball, else defend, at any level."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from ot_bench.wrappers import OptionTemplateWrapper
+
+from .team import FootballTeamEnv
+from .templates import CHARGE_LINE, GOAL, SHOOT_DISTANCE, play
+
+
+class FootballExpert:
+    """The seed's composition of the templates; on an :class:`OptionTemplateWrapper` it picks that level's template.
+
+    Raw team env: the 11 players' actions.  Level 1: 0 (attack) when the
+    team has the ball, else 1 (defend).  Level 2: shoot (2) within 0.25 of
+    the goal, charge (0) from x >= 0.5, else maintain possession (1).
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        self.env: FootballTeamEnv = env.unwrapped
+        self.node = env.node if isinstance(env, OptionTemplateWrapper) else None
+
+    def act(self, observation: Any = None) -> Any:
+        if self.node is None:
+            return play(self.env)
+        if self.node.task == self.env.task_name and "-" not in self.node.task:
+            return 0 if self.env.in_possession() else 1
+        game = self.env.game
+        carrier = game.owner if game.owner_team == 0 else -1
+        if carrier >= 0 and game.position[carrier, 0] >= CHARGE_LINE:
+            return 2 if np.linalg.norm(game.position[carrier] - GOAL) < SHOOT_DISTANCE else 0
+        return 1
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        return np.asarray(self.act(observation)), None

@@ -1,0 +1,165 @@
+"""The Gymnasium team env: one agent controls all players of the left team against the built-in AI."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ot_bench.validation import check_render_mode
+
+from .ai import DIFFICULTIES
+from .engine import ACTIONS, LEFT, RIGHT, Scenario
+from .match import Match
+from .observation import Observer, observation_space
+from .render import rgb_frame
+
+TASK_KINDS = ("game", "attack")
+
+
+def task_name(difficulty: str, kind: str = "game") -> str:
+    """``"easy"`` (win the game) or ``"easy-attack"`` (score from possession), the world's task names."""
+    return difficulty if kind == "game" else f"{difficulty}-{kind}"
+
+
+class FootballTeamEnv(gym.Env):
+    """Football, 11 vs 11: the agent plays the whole left team against the built-in AI (the seed's setting).
+
+    ## Description
+
+    The game of :mod:`ot_bench.envs.football.env` (its module card has the
+    rules), from the left team's side, every left player driven by the one
+    agent.  ``task="game"`` plays the full game (3000 steps); ``task="attack"``
+    is the hierarchy's second level: it starts with the team's kickoff and ends
+    when the team scores or loses the ball (a pass in flight is still the
+    team's), so a policy learns to score from possession.
+
+    ## Action Space
+
+    ``MultiDiscrete([19] * 11)``: one GRF action per player, in the scenario's
+    order (GK, CB, CB, LB, RB, DM, CM, LM, AM, RM, CF).
+
+    ## Observation Space
+
+    ``"simple115"`` (default): ``Box(-2, 2, (115,), float32)``, the team's
+    vector with its active player (ball carrier, else nearest the ball) set;
+    ``"raw"``: GRF's raw dict; ``"ownership"``: ``Box(0, 1, (3,))``, ball
+    ownership one-hot (none, us, them), what the seed's level 1 sees.
+
+    ## Rewards
+
+    +1 per goal scored, -1 per goal conceded; ``rewards="scoring,checkpoints"``
+    adds GRF's checkpoint shaping.
+
+    ## Starting State
+
+    The left team's kickoff from the 4-2-3-1 (or the scenario's positions).
+
+    ## Episode End
+
+    Terminated at full time (3000 steps) or, for ``task="attack"``, at a goal
+    or when the ball is lost.  ``info`` has ``score``, ``goal_difference``,
+    ``game_mode`` and, at the end, ``is_success``: a won game, or a goal for
+    ``task="attack"``.
+
+    ## Arguments
+
+    ``difficulty`` ("easy", "medium", "hard" or a number in [0, 1]),
+    ``scenario`` ("full_game", "empty_goal", "3_vs_1_with_keeper"), ``task``
+    ("game", "attack"), ``observation_type``, ``rewards``, ``render_mode``
+    ("rgb_array").  Registered as ``ot_bench/FootballTeam-{Easy,Medium,Hard}-v0``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        difficulty: float | str = "easy",
+        scenario: str = "full_game",
+        task: str = "game",
+        observation_type: str = "simple115",
+        rewards: str = "scoring",
+        render_mode: str | None = None,
+        teammate_difficulty: float | str = 1.0,
+    ) -> None:
+        check_render_mode(render_mode, self.metadata)
+        if task not in TASK_KINDS:
+            raise ValueError(f"unknown football task {task!r}; use one of {', '.join(TASK_KINDS)}")
+        ends = frozenset({"goal", "possession"}) if task == "attack" else None
+        spec = Scenario.load(scenario)
+        n = len(spec.left)
+        self.match = Match(spec, difficulty, (n, 0), rewards, teammate_difficulty, ends=ends)
+        self.game = self.match.game
+        self.kind = task
+        level = difficulty if isinstance(difficulty, str) else next(
+            (name for name, value in DIFFICULTIES.items() if value == difficulty), f"{difficulty:g}"
+        )
+        self.task_name = task_name(level, task)
+        self.observer = Observer(self.game, LEFT, observation_type)
+        self.observation_space = observation_space(observation_type, n, self.game.n_right)
+        self.action_space = spaces.MultiDiscrete([len(ACTIONS)] * n)
+        self.render_mode = render_mode
+        self._idle = np.zeros(n, dtype=np.int64)
+        self._names = [f"player {i} ({self.game.roles[i]})" for i in range(n)]
+        self._none = np.zeros(0, dtype=np.int64)
+
+    @property
+    def elapsed_steps(self) -> int:
+        return self.game.steps
+
+    @property
+    def team_ai(self):  # noqa: ANN201 - the BuiltinAI of the agent's own team
+        """The built-in AI at the teammates' difficulty, for templates that play as the game would."""
+        return self.match.ais[LEFT]
+
+    def in_possession(self) -> bool:
+        """The left team has the ball: it holds it, or the ball is in flight from its last touch."""
+        game = self.game
+        return game.owner_team == LEFT or (game.owner < 0 and game.last_touch_team == LEFT)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        super().reset(seed=seed)
+        if seed is None:
+            seed = int(self.np_random.integers(2**31))
+        self.match.reset(seed)
+        return self._observe(), self._info()
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        actions = self.match.check_actions(LEFT, np.asarray(action), self._names)
+        return self._play(actions)
+
+    def instant_step(self, outcome: Any) -> tuple[Any, float, bool, bool, dict]:
+        """One step of doing nothing (every player idle): football templates are controllers, never granted."""
+        if outcome is not None:
+            raise ValueError(f"football grants nothing; got {outcome!r}")
+        return self._play(self._idle)
+
+    def _play(self, actions: np.ndarray) -> tuple[Any, float, bool, bool, dict]:
+        if self.game.done:
+            raise RuntimeError("the episode is over; call reset()")
+        events, rewards = self.match.step(actions, self._none)
+        terminated = self.game.done
+        info = self._info()
+        info["goal"] = events.goal
+        if terminated:
+            goal_difference = info["goal_difference"]
+            info["is_success"] = bool(events.goal == LEFT) if self.kind == "attack" else goal_difference > 0
+        return self._observe(), float(rewards[LEFT]), terminated, False, info
+
+    def _observe(self) -> Any:
+        return self.observer.observe(self.game.active_player(LEFT) - self.game.team_players[LEFT][0])
+
+    def _info(self) -> dict:
+        score = self.game.score
+        return {
+            "score": (int(score[LEFT]), int(score[RIGHT])),
+            "goal_difference": int(score[LEFT] - score[RIGHT]),
+            "game_mode": int(self.game.mode),
+        }
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        return rgb_frame(self.game)
