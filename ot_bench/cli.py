@@ -161,7 +161,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     if render_mode == "ansi":
         say(frames[-1])
     outcome = "solved" if info.get("is_success") else ("truncated" if truncated else "ended")
-    print(f"{outcome} in {env.unwrapped.elapsed_steps} primitive steps ({steps} decisions), return {total:g}")
+    score = f", score {info['score'][0]}-{info['score'][1]}" if "score" in info else ""
+    print(f"{outcome} in {env.unwrapped.elapsed_steps} primitive steps ({steps} decisions), return {total:g}{score}")
     if args.gif:
         _save_gif(frames, args.gif, fps=env.metadata.get("render_fps", 8))
         print(f"saved {args.gif}")

@@ -33,11 +33,13 @@ __all__ = [
 ]  # fmt: skip
 
 PETTINGZOO_ID = "ot_bench/football-v0"
-_KWARGS = {task_name(level, kind): {"difficulty": level, "task": kind} for kind in ("game", "attack") for level in DIFFICULTIES}
+_KWARGS = {
+    task_name(level, kind): {"difficulty": level, "task": kind} for kind in ("game", "attack") for level in DIFFICULTIES
+}
 
 
 def env_id(task: str) -> str:
-    """``"easy"`` -> ``"ot_bench/FootballTeam-Easy-v0"``; ``"easy-attack"`` -> ``"ot_bench/FootballTeam-Easy-Attack-v0"``."""
+    """``"easy"`` -> ``"ot_bench/FootballTeam-Easy-v0"``, ``"easy-attack"`` -> ``...-Easy-Attack-v0``."""
     if task not in _KWARGS:
         raise ValueError(f"unknown football task {task!r}; valid tasks: {', '.join(_KWARGS)}")
     return "ot_bench/FootballTeam-" + "-".join(part.capitalize() for part in task.split("-")) + "-v0"

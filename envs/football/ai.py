@@ -27,6 +27,7 @@ from .engine import (
     HIGH_PASS,
     IDLE,
     LONG_PASS,
+    MAX_TEAM,
     NORMAL,
     RELEASE_DIRECTION,
     RELEASE_SPRINT,
@@ -34,7 +35,6 @@ from .engine import (
     SHORT_PASS,
     SHOT,
     SPRINT,
-    MAX_TEAM,
     FootballGame,
 )
 

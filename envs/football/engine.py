@@ -486,7 +486,9 @@ class FootballGame:
         x, y = self.ball[0], self.ball[1]
         if abs(x) > HALF_LENGTH:
             goal_side = RIGHT if x > 0 else LEFT  # the team whose goal line the ball crossed
-            share = (np.sign(x) * HALF_LENGTH - previous_ball[0]) / (x - previous_ball[0]) if x != previous_ball[0] else 1
+            share = (
+                (np.sign(x) * HALF_LENGTH - previous_ball[0]) / (x - previous_ball[0]) if x != previous_ball[0] else 1
+            )
             crossing_y = previous_ball[1] + share * (y - previous_ball[1])
             if abs(crossing_y) < GOAL_HALF_WIDTH and self.ball[2] < _PITCH["goal_height"]:
                 scorer = 1 - goal_side
@@ -517,10 +519,10 @@ class FootballGame:
     def _clock(self, events: Events) -> None:
         if self.done:
             return
-        if "possession" in self.scenario.ends and self.starting_team >= 0:
-            if self.owner >= 0 and self.owner_team != self.starting_team:
-                self.done = True
-                return
+        lost = self.starting_team >= 0 and self.owner >= 0 and self.owner_team != self.starting_team
+        if "possession" in self.scenario.ends and lost:
+            self.done = True
+            return
         if self.steps >= self.scenario.steps:
             self.done = True
         elif self.scenario.kickoff and self.steps == _RULES["half_time"]:
@@ -549,8 +551,10 @@ class FootballGame:
             outfield = players[self.roles[players] != 0] if np.any(self.roles[players] != 0) else players
             distances = np.linalg.norm(self.position[outfield] - spot, axis=1)
             taker = int(outfield[np.argmin(distances)])
-        behind = spot - np.array([self.sign[taker] * 0.01, 0.0])
-        self._move_player(taker, behind)
+        # The taker faces into the pitch (towards its centre; at a kickoff, the way his team attacks), behind the spot.
+        inward = -spot / np.linalg.norm(spot) if np.any(spot) else np.array([self.sign[taker], 0.0])
+        self.facing[taker] = inward
+        self._move_player(taker, spot - inward * _BALL["dribble_offset"])
         opponents = self.team_players[1 - team]
         keep_out = _RULES["set_piece_distance"]
         for player in opponents:
@@ -559,7 +563,6 @@ class FootballGame:
             if distance < keep_out:
                 direction = offset / distance if distance > 1e-9 else np.array([self.sign[player] * -1.0, 0.0])
                 self._move_player(player, np.clip(spot + direction * keep_out, -_BOUNDS, _BOUNDS))
-        self.facing[taker] = [self.sign[taker], 0.0]
         self.mode, self.set_piece_taker, self.set_piece_timer = mode, taker, 0
         self.owner = taker
         self.last_touch_team = team

@@ -133,7 +133,8 @@ class FootballParallelEnv(ParallelEnv):
             raise ValueError(f"max_cycles must be at least 1, got {max_cycles}")
         self.observers = tuple(Observer(self.game, team, observation_type) for team in (LEFT, RIGHT))
         self.team_agents = tuple(
-            [f"{TEAM_NAMES[team]}_{i}" for i in range(count)] for team, count in enumerate((left_players, right_players))
+            [f"{TEAM_NAMES[team]}_{i}" for i in range(count)]
+            for team, count in enumerate((left_players, right_players))
         )
         self.possible_agents = self.team_agents[LEFT] + self.team_agents[RIGHT]
         self.agents: list[str] = []
@@ -224,11 +225,11 @@ def parallel_env(**kwargs: Any) -> FootballParallelEnv:
     return FootballParallelEnv(**kwargs)
 
 
-def raw_env(**kwargs: Any):  # noqa: ANN201 - an AECEnv from PettingZoo's conversion
+def raw_env(**kwargs: Any):
     """The AEC env: the parallel game taken one agent at a time."""
     return parallel_to_aec(FootballParallelEnv(**kwargs))
 
 
-def env(**kwargs: Any):  # noqa: ANN201
+def env(**kwargs: Any):
     """The AEC env with PettingZoo's order checks, the usual entry point."""
     return OrderEnforcingWrapper(raw_env(**kwargs))

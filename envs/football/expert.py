@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import gymnasium as gym
@@ -9,6 +10,7 @@ import numpy as np
 
 from ot_bench.wrappers import OptionTemplateWrapper
 
+from .match import Match
 from .team import FootballTeamEnv
 from .templates import CHARGE_LINE, GOAL, SHOOT_DISTANCE, play
 
@@ -38,3 +40,29 @@ class FootballExpert:
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
         return np.asarray(self.act(observation)), None
+
+
+def goal_differences(left: str, right: str, seeds: Iterable[int]) -> list[int]:
+    """The left side's goal difference in full games against the ``right`` AI, one per seed.
+
+    ``left`` is a difficulty (the built-in AI plays both teams), ``"scripted"``
+    (the attack/defend policy plays the team env) or ``"random"`` (uniform
+    random actions for all 11 players).
+    """
+    results = []
+    for seed in seeds:
+        if left in ("scripted", "random"):
+            env, rng = FootballTeamEnv(right), np.random.default_rng(seed)
+            env.reset(seed=seed)
+            terminated, info = False, {}
+            while not terminated:
+                action = play(env) if left == "scripted" else rng.integers(0, 19, 11)
+                _, _, terminated, _, info = env.step(action)
+            results.append(info["goal_difference"])
+        else:
+            match, nothing = Match("full_game", right, (0, 0), teammate_difficulty=left), np.zeros(0, dtype=np.int64)
+            match.reset(seed)
+            while not match.game.done:
+                match.step(nothing, nothing)
+            results.append(int(match.game.score[0] - match.game.score[1]))
+    return results

@@ -90,9 +90,7 @@ class Match:
         array = np.asarray(actions)
         count = self.controlled[team]
         if array.shape != (count,) or not np.issubdtype(array.dtype, np.integer):
-            raise InvalidActionError(
-                f"{TEAM_NAMES[team]} team: expected {count} integer actions, got {actions!r}"
-            )
+            raise InvalidActionError(f"{TEAM_NAMES[team]} team: expected {count} integer actions, got {actions!r}")
         bad = np.flatnonzero((array < 0) | (array >= len(ACTIONS)))
         if len(bad):
             raise InvalidActionError(

@@ -97,7 +97,7 @@ class Observer:
 
     def simple115(self) -> np.ndarray:
         """The team's vector with no active player set (see :meth:`for_players`)."""
-        game, sign, block = self.game, self.sign, self._block
+        game, block = self.game, self._block
         n_own, n_other = self._sizes
         block[0, :n_own] = game.position[self.own_slice]
         block[1, :n_own] = game.velocity[self.own_slice]

@@ -93,8 +93,10 @@ class FootballTeamEnv(gym.Env):
         self.match = Match(spec, difficulty, (n, 0), rewards, teammate_difficulty, ends=ends)
         self.game = self.match.game
         self.kind = task
-        level = difficulty if isinstance(difficulty, str) else next(
-            (name for name, value in DIFFICULTIES.items() if value == difficulty), f"{difficulty:g}"
+        level = (
+            difficulty
+            if isinstance(difficulty, str)
+            else next((name for name, value in DIFFICULTIES.items() if value == difficulty), f"{difficulty:g}")
         )
         self.task_name = task_name(level, task)
         self.observer = Observer(self.game, LEFT, observation_type)
@@ -110,7 +112,7 @@ class FootballTeamEnv(gym.Env):
         return self.game.steps
 
     @property
-    def team_ai(self):  # noqa: ANN201 - the BuiltinAI of the agent's own team
+    def team_ai(self):
         """The built-in AI at the teammates' difficulty, for templates that play as the game would."""
         return self.match.ais[LEFT]
 
