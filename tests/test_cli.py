@@ -66,18 +66,23 @@ def test_demo_writes_a_gif(capsys, tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["episode.gif"]  # no temporary left behind
 
 
+def test_demo_plays_a_football_game_and_reports_the_score(capsys):
+    code, out, _ = run(capsys, "demo", "football/easy", "--quiet")
+    assert code == 0 and "in 3000 primitive steps" in out and "score " in out
+
+
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
         (["demo", "craft/get-diamonds"], "unknown task 'craft/get-diamonds'; valid tasks: craft/get-wood"),
-        (["demo", "football/easy"], "valid tasks: craft/get-wood"),
+        (["demo", "football/penalties"], "valid tasks: craft/get-wood"),
         (["demo", "craft/get-gold", "--level", "7"], "has no level 7; valid levels: 1 to 3"),
         (["demo", "craft/get-gold", "--seed", "-3"], "invalid seed '-3'"),
         (["demo", "craft/get-gold", "--gif", "out.png"], "must end in .gif"),
         (["demo", "craft/get-gold", "--gif", "/no/such/folder/a.gif"], "does not exist"),
         (["demo", "craft/get-gold", "--fast"], "unrecognized arguments: --fast"),
         (["dmeo"], "invalid choice: 'dmeo'"),
-        (["list", "minecraft"], "unknown world 'minecraft'; valid worlds: craft"),
+        (["list", "minecraft"], "unknown world 'minecraft'; valid worlds: craft, football, stacking"),
         ([], "the following arguments are required: COMMAND"),
     ],
 )
