@@ -28,6 +28,8 @@ class World:
     template: Callable[[str], OptionTemplate]  # task -> the template that stands in for it
     max_steps: Callable[[str], int]  # task -> episode step limit
     expert: Callable[[gym.Env], Any]  # env (raw, or an OptionTemplateWrapper over it) -> policy with act(obs)
+    # (root task, level) -> env arguments that level's learner sees by default (football's level 1 sees ownership)
+    level_env_kwargs: Callable[[str, int], dict[str, Any]] = lambda task, level: {}
 
 
 _WORLDS: dict[str, World] = {}
@@ -57,6 +59,9 @@ def resolve(task_id: str) -> tuple[World, str]:
 def make(task_id: str, level: int | None = None, **kwargs: Any) -> gym.Env:
     """The env of ``task_id`` (``gymnasium.make`` of its id), or with ``level`` the option-template SMDP of that level.
 
+    A level's env takes the world's default arguments for that level (football's
+    level 1 observes ball ownership only, seed A.4.1); ``kwargs`` override them.
+
     A level's env is the env of its task (the level's first node; for another
     node of that level, make the node's own task env and wrap it with
     :class:`~ot_bench.wrappers.OptionTemplateWrapper`).
@@ -67,4 +72,5 @@ def make(task_id: str, level: int | None = None, **kwargs: Any) -> gym.Env:
     from .wrappers import OptionTemplateWrapper  # wrappers resolve task ids through this module
 
     node = world.hierarchy(task).level(level)[0]
+    kwargs = {**world.level_env_kwargs(task, level), **kwargs}
     return OptionTemplateWrapper(gym.make(world.env_id(node.task), **kwargs), task_id, level)

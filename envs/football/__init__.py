@@ -54,6 +54,7 @@ WORLD = World(
     template=template,
     max_steps=lambda task: Scenario.load("full_game").steps,
     expert=FootballExpert,
+    level_env_kwargs=lambda task, level: {"observation_type": HYPERPARAMETERS[f"level{level}"]["observation_type"]},
 )
 
 for _task, _kwargs in _KWARGS.items():

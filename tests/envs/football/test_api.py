@@ -9,6 +9,7 @@ from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parall
 
 from ot_bench.envs import football
 from ot_bench.envs.football.observation import OBSERVATION_TYPES
+from ot_bench.envs.football.templates import attack
 from ot_bench.validation import InvalidActionError
 
 
@@ -91,3 +92,15 @@ def test_frames_are_top_down_rgb_images():
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert len({tuple(c) for c in frame.reshape(-1, 3)[::97]}) > 3  # grass, lines, both teams
+
+
+def test_checkpoint_rewards_pay_once_each_and_a_goal_pays_the_rest():
+    env = football.FootballTeamEnv("easy", scenario="empty_goal", rewards="scoring,checkpoints")
+    env.reset(seed=0)
+    rewards, terminated = [], False
+    while not terminated:
+        _, reward, terminated, _, info = env.step(attack(env))
+        rewards.append(reward)
+    assert info["goal"] == 0
+    assert sum(rewards) == pytest.approx(2.0)  # the goal, and all ten checkpoints of 0.1
+    assert all(r == pytest.approx(0.1) or r == 0 for r in rewards[:-1])
