@@ -308,6 +308,7 @@ class FootballGame:
                 velocity = np.array([*heading * distance / flight, _BALL["gravity"] * flight / 2])
             else:
                 low, high = _BALL["long_pass_speed" if action == LONG_PASS else "short_pass_speed"]
+                # A ground ball from speed v rolls v / (1 - friction); aim for 1.6x the distance, so it arrives moving.
                 speed = float(np.clip(distance * (1 - _BALL["ground_friction"]) * 1.6, low, high))
                 loft = _BALL["long_pass_loft"] * speed if action == LONG_PASS else 0.0
                 velocity = np.array([*heading * speed, loft])
@@ -453,7 +454,7 @@ class FootballGame:
                 self.ball_velocity[0] *= -0.3
                 self.ball_velocity[1] = self.rng.normal(0.0, 0.02)
                 self.ball_velocity[2] = 0.01
-                self.last_touch_team = int(self.team[player])
+                self.last_touch_team, self.last_toucher = int(self.team[player]), player
                 self.cooldown[player] = _PLAYERS["kick_cooldown_steps"]
                 self.ball_body.velocity = (float(self.ball_velocity[0]), float(self.ball_velocity[1]))
                 return
