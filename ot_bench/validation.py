@@ -18,16 +18,22 @@ def check_render_mode(render_mode: str | None, metadata: dict) -> None:
         raise ValueError(f"render_mode {render_mode!r} is not supported; use one of {metadata['render_modes']}")
 
 
+def is_action_id(action: object) -> bool:
+    """A Python or numpy integer, or a 0-d integer array; bools and floats are not action ids."""
+    integer = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
+    return integer or (
+        isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer)
+    )
+
+
 def discrete_action(action: object, space: spaces.Discrete, names: Sequence[str] = ()) -> int:
     """``action`` as a Python int if ``space`` contains it, else :class:`InvalidActionError` naming the space.
 
     Accepts Python and numpy integers and 0-d integer arrays; bools, floats and
     anything else are refused rather than converted.
     """
-    integer = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
-    integer |= isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer)
     start, n = int(space.start), int(space.n)
-    if integer and start <= int(action) < start + n:
+    if is_action_id(action) and start <= int(action) < start + n:
         return int(action)
     legend = f" ({', '.join(f'{i + start}={name}' for i, name in enumerate(names))})" if names else ""
     raise InvalidActionError(f"action {action!r} is outside the action space {space}{legend}")

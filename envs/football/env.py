@@ -99,7 +99,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from pettingzoo.utils import OrderEnforcingWrapper, parallel_to_aec
 
-from ot_bench.validation import InvalidActionError, check_render_mode
+from ot_bench.validation import InvalidActionError, check_render_mode, is_action_id
 
 from .engine import ACTIONS, LEFT, RIGHT
 from .match import TEAM_NAMES, Match
@@ -211,9 +211,7 @@ class FootballParallelEnv(ParallelEnv):
 
 
 def _action_id(action: Any, agent: str) -> int:
-    integer = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
-    integer |= isinstance(action, np.ndarray) and action.shape == () and np.issubdtype(action.dtype, np.integer)
-    if not integer:
+    if not is_action_id(action):
         raise InvalidActionError(
             f"agent {agent!r}: action {action!r} is not an action id; valid ids are 0 to {len(ACTIONS) - 1}"
         )

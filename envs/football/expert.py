@@ -12,7 +12,7 @@ from ot_bench.wrappers import OptionTemplateWrapper
 
 from .match import Match
 from .team import FootballTeamEnv
-from .templates import CHARGE_LINE, GOAL, SHOOT_DISTANCE, play
+from .templates import ATTACK_PHASES, attack_phase, play
 
 
 class FootballExpert:
@@ -32,11 +32,7 @@ class FootballExpert:
             return play(self.env)
         if self.node.task == self.env.task_name and "-" not in self.node.task:
             return 0 if self.env.in_possession() else 1
-        game = self.env.game
-        carrier = game.owner if game.owner_team == 0 else -1
-        if carrier >= 0 and game.position[carrier, 0] >= CHARGE_LINE:
-            return 2 if np.linalg.norm(game.position[carrier] - GOAL) < SHOOT_DISTANCE else 0
-        return 1
+        return ATTACK_PHASES.index(attack_phase(self.env))
 
     def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
         return np.asarray(self.act(observation)), None

@@ -153,14 +153,21 @@ def _shot_taken(env: FootballTeamEnv) -> bool:
     return _carrier(env) < 0
 
 
-def attack(env: FootballTeamEnv) -> np.ndarray:
-    """Charge from x >= 0.5, shoot within 0.25 of the goal, otherwise maintain possession (seed A.4.1)."""
+ATTACK_PHASES = ("charge", "maintain-possession", "shoot")  # the attack level's templates, in action order
+
+
+def attack_phase(env: FootballTeamEnv) -> str:
+    """Which of the attack's templates the state calls for: shoot within 0.25 of the goal, charge from
+    x >= 0.5, otherwise maintain possession (seed A.4.1)."""
     carrier = _carrier(env)
     if carrier >= 0 and env.game.position[carrier, 0] >= CHARGE_LINE:
-        if np.linalg.norm(env.game.position[carrier] - GOAL) < SHOOT_DISTANCE:
-            return shoot(env)
-        return charge(env)
-    return maintain_possession(env)
+        return "shoot" if np.linalg.norm(env.game.position[carrier] - GOAL) < SHOOT_DISTANCE else "charge"
+    return "maintain-possession"
+
+
+def attack(env: FootballTeamEnv) -> np.ndarray:
+    """The composition of charge, maintain possession and shoot, as :func:`attack_phase` picks them."""
+    return _TEMPLATES[attack_phase(env)][1](env)
 
 
 def defend(env: FootballTeamEnv) -> np.ndarray:
@@ -213,7 +220,7 @@ def node(task: str) -> Node | None:
         return Node(task, (task_name(task, "attack"), "defend"), primitives=False, horizon=None, gamma=gamma)
     if level := _attack_task(task):
         gamma = HYPERPARAMETERS["level2"]["discount"][level]
-        return Node(task, ("charge", "maintain-possession", "shoot"), primitives=False, horizon=None, gamma=gamma)
+        return Node(task, ATTACK_PHASES, primitives=False, horizon=None, gamma=gamma)
     return None
 
 
