@@ -1,28 +1,36 @@
 """Reference learners of ot-bench (imported as ``ot_bench.baselines``).
 
-Each learner is built from a task id and a config (hyperparameters from
-``configs/<world>.toml``, overridden by the dict given) and has
-``learn(budget, callback)``, ``policy(env)``, ``save(path)`` and ``load(path)``.
-
-Being built (issue 5): the machinery is tested (SMDP discounting,
-determinism, save/load, resume), the learning settings are not yet tuned to
-reproduce the seed's figures, and there is no ``ot-bench train`` yet.
+Each learner is built from a task id, a config (overrides of the
+hyperparameters in ``configs/<family>/<world>.toml``) and a seed, and has
+``learn(budget, callback)``, ``policy(env)``, ``save(path)``, ``load(path)``
+and ``metrics()`` (see :mod:`.learner`).  ``ot-bench train TASK --learner NAME``
+runs one into a run directory.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from .flat import FlatLearner
+from .hac import HAC
+from .her import OptionTemplatesHER
 from .hierarchical import HierarchicalLearner
+from .learner import Learner
 from .ours import OptionTemplates
 from .ovi import OptionValueIteration
 
-LEARNERS: dict[str, type[HierarchicalLearner]] = {cls.name: cls for cls in (OptionTemplates, OptionValueIteration)}
+LEARNERS: dict[str, type[Learner]] = {
+    cls.name: cls for cls in (OptionTemplates, OptionValueIteration, FlatLearner, HAC, OptionTemplatesHER)
+}
 
-__all__ = ["LEARNERS", "HierarchicalLearner", "OptionTemplates", "OptionValueIteration", "make_learner"]
+__all__ = [
+    "HAC", "LEARNERS", "FlatLearner", "HierarchicalLearner", "Learner", "OptionTemplates", "OptionTemplatesHER",
+    "OptionValueIteration",
+    "make_learner",
+]  # fmt: skip
 
 
-def make_learner(name: str, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> HierarchicalLearner:
+def make_learner(name: str, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> Learner:
     if name not in LEARNERS:
         raise ValueError(f"unknown learner {name!r}; valid learners: {', '.join(LEARNERS)}")
     return LEARNERS[name](task, config, seed)

@@ -12,14 +12,18 @@ terminal state), ``Q_target`` being a copy of the network refreshed every
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
+from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples, ReplayBufferSamples
+from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
 
@@ -48,29 +52,50 @@ class DQNConfig:
         return asdict(self)
 
 
-class SMDPReplayBuffer(ReplayBuffer):
-    """stable-baselines3's replay buffer, keeping each transition's discount (``info["discount"]``)."""
+class _Discounts:
+    """Keeps each transition's discount (``info["discount"]``) beside a stable-baselines3 buffer's arrays."""
+
+    buffer_size: int
+    n_envs: int
+    pos: int
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.discounts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
 
-    def add(
-        self,
-        obs: np.ndarray,
-        next_obs: np.ndarray,
-        action: np.ndarray,
-        reward: np.ndarray,
-        done: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
+    def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
         self.discounts[self.pos] = [info["discount"] for info in infos]
         super().add(obs, next_obs, action, reward, done, infos)
 
+
+class SMDPReplayBuffer(_Discounts, ReplayBuffer):
+    """stable-baselines3's replay buffer, with each transition's discount in the samples."""
+
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> ReplayBufferSamples:
         samples = super()._get_samples(batch_inds, env)
-        discounts = self.to_torch(self.discounts[batch_inds, 0].reshape(-1, 1))
-        return samples._replace(discounts=discounts)
+        return samples._replace(discounts=self.to_torch(self.discounts[batch_inds, 0].reshape(-1, 1)))
+
+
+class SMDPHerReplayBuffer(_Discounts, HerReplayBuffer):
+    """stable-baselines3's hindsight replay buffer, with each transition's discount in the samples.
+
+    A relabelled transition keeps its discount (it depends on the option's
+    duration, not on the goal) and is rewarded by the env's ``compute_reward``
+    at the state where the option ended.
+    """
+
+    def sample(self, batch_size: int, env: Any = None) -> DictReplayBufferSamples:
+        self._sampled: list[np.ndarray] = []  # filled by the real, then the virtual part, in sample()'s order
+        samples = super().sample(batch_size, env)
+        return samples._replace(discounts=self.to_torch(np.concatenate(self._sampled).reshape(-1, 1)))
+
+    def _get_real_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None) -> Any:
+        self._sampled.append(self.discounts[batch_indices, env_indices])
+        return super()._get_real_samples(batch_indices, env_indices, env)
+
+    def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None) -> Any:
+        self._sampled.append(self.discounts[batch_indices, env_indices])
+        return super()._get_virtual_samples(batch_indices, env_indices, env)
 
 
 def q_network(n_inputs: int, n_actions: int, hidden: int) -> nn.Sequential:
@@ -84,49 +109,83 @@ class SMDPDQN:
 
     def __init__(
         self,
-        observation_space: spaces.Box,
+        observation_space: spaces.Space,
         n_actions: int,
         config: DQNConfig,
         seed: int,
+        view: Callable[[Any], Any] | None = None,
+        hindsight: tuple[gym.Env, dict[str, Any]] | None = None,
     ) -> None:
+        """``view`` maps an observation to what this level sees (default: all of it); Dict observations are flattened.
+
+        ``hindsight``: a goal-conditioned env (its ``compute_reward``) and
+        ``HerReplayBuffer``'s arguments, to relabel goals in the memory.
+        """
         self.config, self.n_actions = config, n_actions
+        self.observation_space, self.view = observation_space, view
         self.rng = np.random.default_rng(seed)
         torch.manual_seed(seed)
-        self.q = q_network(int(np.prod(observation_space.shape)), n_actions, config.hidden)
+        n_inputs = self.features(observation_space.sample()).size
+        self.q = q_network(n_inputs, n_actions, config.hidden)
         self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.learning_rate)
-        self.memory = SMDPReplayBuffer(
-            config.memory_size, observation_space, spaces.Discrete(n_actions), device="cpu",
-            handle_timeout_termination=False,
-        )  # fmt: skip
-        self.target = q_network(int(np.prod(observation_space.shape)), n_actions, config.hidden)
+        self.hindsight = hindsight is not None
+        if hindsight is not None:
+            env, arguments = hindsight
+            self.memory = SMDPHerReplayBuffer(
+                config.memory_size, observation_space, spaces.Discrete(n_actions), env=DummyVecEnv([lambda: env]),
+                device="cpu", handle_timeout_termination=True, **arguments,
+            )  # fmt: skip
+        else:
+            self.memory = SMDPReplayBuffer(
+                config.memory_size, spaces.Box(-np.inf, np.inf, (n_inputs,), np.float32), spaces.Discrete(n_actions),
+                device="cpu", handle_timeout_termination=False,
+            )  # fmt: skip
+        self.target = q_network(n_inputs, n_actions, config.hidden)
         self.target.load_state_dict(self.q.state_dict())
         self.episodes = 0
+        self.steps = 0  # primitive steps observed
         self.steps_since_learning = 0
         self.steps_since_target = 0
+
+    def features(self, observation: Any) -> np.ndarray:
+        """The network's input: the level's view of ``observation``, flattened, as float32."""
+        if self.view is not None:
+            observation = self.view(observation)
+        elif isinstance(self.observation_space, spaces.Dict):
+            observation = spaces.flatten(self.observation_space, observation)
+        return np.asarray(observation, dtype=np.float32).ravel()
 
     @property
     def epsilon(self) -> float:
         c = self.config
         return max(c.epsilon_end, c.epsilon_start * c.epsilon_decay**self.episodes)
 
-    def greedy(self, observation: np.ndarray) -> int:
+    def greedy(self, observation: Any) -> int:
         with torch.no_grad():
-            return int(self.q(torch.as_tensor(observation, dtype=torch.float32)[None]).argmax())
+            return int(self.q(torch.as_tensor(self.features(observation))[None]).argmax())
 
-    def act(self, observation: np.ndarray) -> int:
+    def act(self, observation: Any) -> int:
         if self.rng.random() < self.epsilon:
             return int(self.rng.integers(self.n_actions))
         return self.greedy(observation)
 
     def observe(
-        self, observation: np.ndarray, action: int, reward: float, next_observation: np.ndarray,
-        terminated: bool, discount: float, duration: int,
+        self, observation: Any, action: int, reward: float, next_observation: Any,
+        terminated: bool, discount: float, duration: int, truncated: bool = False,
     ) -> None:  # fmt: skip
         """Store one SMDP transition (``duration`` primitive steps); learn when a phase is due."""
-        self.memory.add(
-            observation[None], next_observation[None], np.array([[action]]), np.array([reward]),
-            np.array([terminated]), [{"discount": discount}],
-        )  # fmt: skip
+        if self.hindsight:  # whole observations, goals included, and episode ends for the relabelling
+            info = {"discount": discount, "TimeLimit.truncated": truncated and not terminated}
+            self.memory.add(
+                {k: v[None] for k, v in observation.items()}, {k: v[None] for k, v in next_observation.items()},
+                np.array([[action]]), np.array([reward]), np.array([terminated or truncated]), [info],
+            )  # fmt: skip
+        else:
+            self.memory.add(
+                self.features(observation)[None], self.features(next_observation)[None], np.array([[action]]),
+                np.array([reward]), np.array([terminated]), [{"discount": discount}],
+            )  # fmt: skip
+        self.steps += duration
         self.steps_since_learning += duration
         self.steps_since_target += duration
         if self.steps_since_learning >= self.config.learn_every:
@@ -136,21 +195,28 @@ class SMDPDQN:
                 self.target.load_state_dict(self.q.state_dict())
             self.learn()
 
+    def _inputs(self, observations: Any) -> torch.Tensor:
+        """A batch's network inputs: hindsight memories hold Dict observations, flattened here in the space's order."""
+        if isinstance(observations, dict):
+            return torch.cat([observations[key].float() for key in self.observation_space.spaces], dim=1)
+        return observations
+
     def end_episode(self) -> None:
         self.episodes += 1
 
     def learn(self) -> None:
         stored = self.memory.size()
-        if stored == 0:
+        if stored == 0 or (self.hindsight and not self.memory.ep_length.any()):  # HER samples whole episodes
             return
         target = self.target
         for _ in range(self.config.gradient_steps):
             batch = self.memory.sample(min(self.config.batch_size, stored))
+            observations, next_observations = self._inputs(batch.observations), self._inputs(batch.next_observations)
             with torch.no_grad():  # double DQN: the online network picks, the frozen copy values
-                pick = self.q(batch.next_observations).argmax(dim=1, keepdim=True)
-                best_next = target(batch.next_observations).gather(1, pick)
+                pick = self.q(next_observations).argmax(dim=1, keepdim=True)
+                best_next = target(next_observations).gather(1, pick)
                 goal = batch.rewards + batch.discounts * (1.0 - batch.dones) * best_next
-            value = self.q(batch.observations).gather(1, batch.actions.long())
+            value = self.q(observations).gather(1, batch.actions.long())
             loss = nn.functional.smooth_l1_loss(value, goal)
             self.optimizer.zero_grad()
             loss.backward()

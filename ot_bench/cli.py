@@ -78,7 +78,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     train = commands.add_parser("train", help="train a reference learner on a task, into a run directory")
     train.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/make-bridge")
-    train.add_argument("--learner", required=True, help="ours (option templates, top-down) or ovi (bottom-up)")
+    train.add_argument(
+        "--learner", required=True,
+        help="ours (option templates, top-down), ovi (bottom-up), flat-dqn, hac (stacking) or her (stacking)",
+    )  # fmt: skip
     train.add_argument("--seed", type=_seed, default=0, help="run seed (default 0)")
     train.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps, all levels (1M)")
     train.add_argument("--out", type=Path, help="run directory (default runs/WORLD-TASK/LEARNER/seedS)")
@@ -187,7 +190,8 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     def on_evaluation(learner: object, point: dict) -> None:
         bar.update(min(point["env_steps"], args.budget) - bar.n)
-        bar.set_postfix(episodes=point["episodes"], level=point["level"], task=point["task"], success=point["success"])
+        shown = ("episodes", "level", "task", "success", "mean_return")
+        bar.set_postfix({key: point[key] for key in shown if key in point})
         run.write_curve(learner.curve, learner.curve_columns)
         learner.save(run.checkpoint)
 
@@ -201,10 +205,11 @@ def cmd_train(args: argparse.Namespace) -> int:
     metrics = {**learner.metrics(), "budget": args.budget, "wall_clock_s": round(elapsed, 1)}
     metrics["steps_per_s"] = round((learner.env_steps - steps_before) / max(elapsed, 1e-9), 1)
     run.write_metrics(metrics)
+    levels = f"{metrics['levels_learned']}/{metrics['levels']} levels learned, " if "levels" in metrics else ""
     print(
-        f"{args.learner} on {args.task}, seed {args.seed}: "
-        f"{metrics['levels_learned']}/{metrics['levels']} levels learned, composed success {metrics['final_success']}, "
-        f"{learner.env_steps} steps, {learner.episodes} episodes -> {out}"
+        f"{args.learner} on {args.task}, seed {args.seed}: {levels}final success {metrics['final_success']}, "
+        f"return {metrics['final_return']}, {learner.env_steps} steps, {learner.episodes} episodes, "
+        f"{metrics['steps_per_s']} steps/s -> {out}"
     )
     return 0
 

@@ -30,6 +30,9 @@ class World:
     expert: Callable[[gym.Env], Any]  # env (raw, or an OptionTemplateWrapper over it) -> policy with act(obs)
     # (root task, level) -> env arguments that level's learner sees by default (football's level 1 sees ownership)
     level_env_kwargs: Callable[[str, int], dict[str, Any]] = lambda task, level: {}
+    # (root task, level) -> what of the task env's default observation that level sees, where it sees less
+    # (football's level 1: the ownership one-hot out of simple115); learners compose levels on one env with it
+    level_view: Callable[[str, int], Callable[[Any], Any] | None] = lambda task, level: None
 
 
 _WORLDS: dict[str, World] = {}

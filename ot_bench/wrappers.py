@@ -122,7 +122,9 @@ class OptionPolicy:
 
     The option restarts at every episode start (the world's ``elapsed_steps``
     is 0) and whenever it ends.  It must act through primitive actions only:
-    a template the world would have to grant raises an error naming it.
+    a template the world would have to grant raises an error naming it.  An
+    option whose precondition fails spends a step doing nothing, which on a
+    raw env is the world's ``idle_action()`` where it has one.
     """
 
     def __init__(self, option: Option, env: gym.Env) -> None:
@@ -148,6 +150,8 @@ class OptionPolicy:
         return self._checked(next(self._execution))
 
     def _checked(self, command: Any) -> Any:
+        if isinstance(command, Grant) and command.outcome is None and hasattr(self.world, "idle_action"):
+            return self.world.idle_action()  # an option that could not start: a step of doing nothing
         if isinstance(command, Grant):
             raise RuntimeError(
                 f"{self.option.name!r} reached {command.source!r}, a template only the world can carry out "

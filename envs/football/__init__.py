@@ -23,6 +23,7 @@ from .ai import DIFFICULTIES, BuiltinAI
 from .engine import ACTIONS, FootballGame, Scenario, scenario_names
 from .env import FootballParallelEnv, env, parallel_env, raw_env
 from .expert import FootballExpert
+from .observation import ownership_view
 from .team import FootballTeamEnv, task_name
 from .templates import HYPERPARAMETERS, hierarchy, template
 
@@ -45,6 +46,11 @@ def env_id(task: str) -> str:
     return "ot_bench/FootballTeam-" + "-".join(part.capitalize() for part in task.split("-")) + "-v0"
 
 
+def _level_observation(task: str, level: int) -> str:
+    """Table 10's observation of a level: an ``-attack`` task is the game's level 2, so its level 1 uses level 2's."""
+    return HYPERPARAMETERS[f"level{level + task.endswith('-attack')}"]["observation_type"]
+
+
 WORLD = World(
     name="football",
     description="11-vs-11 football on pymunk (GRF's conventions): the agent plays a whole team against the AI",
@@ -54,7 +60,8 @@ WORLD = World(
     template=template,
     max_steps=lambda task: Scenario.load("full_game").steps,
     expert=FootballExpert,
-    level_env_kwargs=lambda task, level: {"observation_type": HYPERPARAMETERS[f"level{level}"]["observation_type"]},
+    level_env_kwargs=lambda task, level: {"observation_type": _level_observation(task, level)},
+    level_view=lambda task, level: ownership_view if _level_observation(task, level) == "ownership" else None,
 )
 
 for _task, _kwargs in _KWARGS.items():

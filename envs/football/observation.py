@@ -25,7 +25,13 @@ from .engine import GAME_MODES, MAX_TEAM, FootballGame
 
 OBSERVATION_TYPES = ("simple115", "raw", "ownership")
 SIMPLE115_BOUND = 2.0  # positions stay within 1.1 units and per-step speeds far below 1
+OWNERSHIP = slice(94, 97)  # where simple115 holds the ownership one-hot
 _ACTIVE = slice(97, 108)
+
+
+def ownership_view(simple115: np.ndarray) -> np.ndarray:
+    """The ``ownership`` observation out of a ``simple115`` one (the seed's level-1 mask, A.4.1)."""
+    return simple115[..., OWNERSHIP]
 
 
 def observation_space(kind: str, n_own: int, n_other: int) -> spaces.Space:

@@ -17,6 +17,7 @@ from .observation import Observer, observation_space
 from .render import rgb_frame
 
 TASK_KINDS = ("game", "attack")
+CONTROLS = ("team", "player")
 
 
 def task_name(difficulty: str, kind: str = "game") -> str:
@@ -39,7 +40,10 @@ class FootballTeamEnv(gym.Env):
     ## Action Space
 
     ``MultiDiscrete([19] * 11)``: one GRF action per player, in the scenario's
-    order (GK, CB, CB, LB, RB, DM, CM, LM, AM, RM, CF).
+    order (GK, CB, CB, LB, RB, DM, CM, LM, AM, RM, CF).  With
+    ``control="player"``: ``Discrete(19)``, the action of the team's active
+    player alone, the built-in AI playing his teammates (GRF's single-agent
+    setting, the flat baselines' of the seed's Table 9).
 
     ## Observation Space
 
@@ -69,7 +73,9 @@ class FootballTeamEnv(gym.Env):
     ``difficulty`` ("easy", "medium", "hard" or a number in [0, 1]),
     ``scenario`` ("full_game", "empty_goal", "3_vs_1_with_keeper"), ``task``
     ("game", "attack"), ``observation_type``, ``rewards``, ``render_mode``
-    ("rgb_array").  Registered as ``ot_bench/FootballTeam-{Easy,Medium,Hard}-v0``.
+    ("rgb_array"), ``teammate_difficulty`` (the AI of the players the agent does
+    not drive), ``control`` ("team": all 11 players; "player": the active one).
+    Registered as ``ot_bench/FootballTeam-{Easy,Medium,Hard}-v0``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -83,14 +89,18 @@ class FootballTeamEnv(gym.Env):
         rewards: str = "scoring",
         render_mode: str | None = None,
         teammate_difficulty: float | str = 1.0,
+        control: str = "team",
     ) -> None:
         check_render_mode(render_mode, self.metadata)
         if task not in TASK_KINDS:
             raise ValueError(f"unknown football task {task!r}; use one of {', '.join(TASK_KINDS)}")
+        if control not in CONTROLS:
+            raise ValueError(f"unknown control {control!r}; use one of {', '.join(CONTROLS)}")
         ends = frozenset({"goal", "possession"}) if task == "attack" else None
         spec = Scenario.load(scenario)
         n = len(spec.left)
-        self.match = Match(spec, difficulty, (n, 0), rewards, teammate_difficulty, ends=ends)
+        controlled = n if control == "team" else 1
+        self.match = Match(spec, difficulty, (controlled, 0), rewards, teammate_difficulty, ends=ends)
         self.game = self.match.game
         self.kind = task
         level = (
@@ -101,10 +111,15 @@ class FootballTeamEnv(gym.Env):
         self.task_name = task_name(level, task)
         self.observer = Observer(self.game, LEFT, observation_type)
         self.observation_space = observation_space(observation_type, n, self.game.n_right)
-        self.action_space = spaces.MultiDiscrete([len(ACTIONS)] * n)
+        self.control = control
+        self.action_space = (
+            spaces.MultiDiscrete([len(ACTIONS)] * n) if control == "team" else spaces.Discrete(len(ACTIONS))
+        )
         self.render_mode = render_mode
-        self._idle = np.zeros(n, dtype=np.int64)
-        self._names = [f"player {i} ({self.game.roles[i]})" for i in range(n)]
+        self._idle = np.zeros(controlled, dtype=np.int64)
+        self._names = (
+            [f"player {i} ({self.game.roles[i]})" for i in range(n)] if control == "team" else ["active player"]
+        )
         self._none = np.zeros(0, dtype=np.int64)
 
     @property
@@ -129,11 +144,16 @@ class FootballTeamEnv(gym.Env):
         return self._observe(), self._info()
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        actions = self.match.check_actions(LEFT, np.asarray(action), self._names)
+        actions = np.asarray(action) if self.control == "team" else np.asarray(action).reshape(1)
+        actions = self.match.check_actions(LEFT, actions, self._names)
         return self._play(actions)
 
+    def idle_action(self) -> Any:
+        """The action of doing nothing: every controlled player idle."""
+        return self._idle.copy() if self.control == "team" else 0
+
     def instant_step(self, outcome: Any) -> tuple[Any, float, bool, bool, dict]:
-        """One step of doing nothing (every player idle): football templates are controllers, never granted."""
+        """One step of doing nothing (:meth:`idle_action`): football templates are controllers, never granted."""
         if outcome is not None:
             raise ValueError(f"football grants nothing; got {outcome!r}")
         return self._play(self._idle)

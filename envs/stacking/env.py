@@ -59,7 +59,9 @@ class StackEnv(gym.Env):
 
     Sparse (default): 1 when every block is within 0.05 m of its goal, else
     0.  Dense: minus the mean distance of the blocks to their goals.  With
-    ``place=k`` only blocks 0 to k count (the tower up to block k).
+    ``place=k`` only blocks 0 to k count (the tower up to block k), and the
+    sparse reward is 1 only once the gripper has let go (``is_success``);
+    ``compute_reward``, which sees goals only, scores the positions.
     ``compute_reward(achieved_goal, desired_goal, info)`` is vectorized over
     leading batch axes (for hindsight relabelling).
 
@@ -73,7 +75,9 @@ class StackEnv(gym.Env):
 
     Never terminated (a goal-conditioned task, as in Gymnasium-Robotics);
     truncated after 100 steps per block (``world.toml``).
-    ``info["is_success"]`` says whether every block is in place.
+    ``info["is_success"]`` says whether every block is in place; with
+    ``place=k``, whether blocks 0 to k are and the gripper has let go (both
+    fingers open), which is where the next placement can start.
 
     ## Arguments
 
@@ -159,20 +163,25 @@ class StackEnv(gym.Env):
         self.world.step(np.clip(values, -1.0, 1.0))
         return self._result()
 
+    def idle_action(self) -> np.ndarray:
+        """The action of doing nothing: the gripper holds still, its command unchanged."""
+        return np.array([0.0, 0.0, 0.0, self.world.gripper_command], dtype=np.float32)
+
     def instant_step(self, outcome: None) -> tuple[dict, float, bool, bool, dict]:
-        """One step of doing nothing (the gripper holds still, its command unchanged).
+        """One step of doing nothing (:meth:`idle_action`).
 
         The world grants nothing at once: its option templates are controllers.
         """
         if outcome is not None:
             raise ValueError(f"the stacking world cannot grant {outcome!r}: its templates are closed-loop controllers")
-        self.world.step(np.array([0.0, 0.0, 0.0, self.world.gripper_command]))
-        return self._result()
+        return self.step(self.idle_action())
 
     def _result(self) -> tuple[dict, float, bool, bool, dict]:
         observation = self._observe()
         info = {"is_success": self._success()}
         reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
+        if self.place is not None and self.reward_type == "sparse":
+            reward = float(info["is_success"])
         return observation, reward, False, self.world.steps >= self.max_steps, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
@@ -189,7 +198,14 @@ class StackEnv(gym.Env):
 
     def _success(self) -> bool:
         distances = self._distances(self.world.block_positions.ravel(), self.goal.ravel())
-        return bool(np.all(distances < self.success_distance))
+        in_place = bool(np.all(distances < self.success_distance))
+        # A placement (place=k) is done once the gripper has let go: the next placement starts from there.
+        return in_place and (self.place is None or self.released)
+
+    @property
+    def released(self) -> bool:
+        """Both fingers open (within 5 mm): the gripper holds nothing."""
+        return bool(self.world.fingers.min() > self.world.finger_open - 0.005)
 
     def _observe(self) -> dict:
         world = self.world

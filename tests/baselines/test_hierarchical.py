@@ -8,6 +8,7 @@ import ot_bench
 from ot_bench.baselines import LEARNERS, make_learner
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 
+CRAFT_HIERARCHICAL = ["ours", "ovi"]  # her needs a goal-conditioned world
 FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2, "learn_every": 50, "memory_size": 2_000}
 
 
@@ -16,7 +17,7 @@ def test_learning_order_is_top_down_for_ours_and_bottom_up_for_ovi():
     ovi = make_learner("ovi", "craft/get-gold", FAST)
     assert [node.task for _, node in ours.order] == ["get-gold", "make-bridge", "get-iron", "get-wood"]
     assert [node.task for _, node in ovi.order] == ["get-iron", "get-wood", "make-bridge", "get-gold"]
-    with pytest.raises(ValueError, match="valid learners: ours, ovi"):
+    with pytest.raises(ValueError, match="valid learners: ours, ovi, flat-dqn, hac, her"):
         make_learner("sarsa", "craft/get-gold")
     with pytest.raises(ValueError, match="unknown settings"):
         make_learner("ours", "craft/get-gold", {"learning_rat": 0.1})
@@ -36,7 +37,7 @@ def test_the_update_target_uses_each_transitions_discount():
     assert float(batch.rewards + batch.discounts * (1 - batch.dones) * best) == pytest.approx(float(expected))
 
 
-@pytest.mark.parametrize("name", list(LEARNERS))
+@pytest.mark.parametrize("name", CRAFT_HIERARCHICAL)
 def test_same_seed_and_config_give_the_same_curve(name):
     a = make_learner(name, "craft/make-stick", FAST, seed=3).learn(3_000)
     b = make_learner(name, "craft/make-stick", FAST, seed=3).learn(3_000)
@@ -45,7 +46,7 @@ def test_same_seed_and_config_give_the_same_curve(name):
     assert a.curve != c.curve
 
 
-@pytest.mark.parametrize("name", list(LEARNERS))
+@pytest.mark.parametrize("name", CRAFT_HIERARCHICAL)
 def test_save_load_and_resume_give_the_uninterrupted_curve(name, tmp_path):
     whole = make_learner(name, "craft/make-stick", FAST, seed=1).learn(4_000)
     first = make_learner(name, "craft/make-stick", FAST, seed=1).learn(2_000)

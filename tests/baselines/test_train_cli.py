@@ -46,7 +46,7 @@ def test_resume_continues_to_the_uninterrupted_curve(tmp_path, config_file):
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: ours, ovi"),
+        (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: ours, ovi, flat-dqn, hac, her"),
         (["--budget", "0"], "invalid budget '0'"),
         (["--resume"], "nothing to resume"),
         (["--config", "missing.toml"], "cannot read --config"),

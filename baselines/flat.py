@@ -1,0 +1,180 @@
+"""flat-dqn: a flat learner on primitive actions, no hierarchy (the seed's flat baselines).
+
+stable-baselines3 does the learning: DQN on Craft's primitive actions and on
+football's one-player view (the active player, the built-in AI playing his
+teammates, as GRF's DQN baseline); SAC with hindsight experience replay
+(``HerReplayBuffer``) on stacking, whose actions are continuous.  The
+algorithm and its arguments are data (``configs/flat/<world>.toml``).
+
+Every ``eval_every`` environment steps the greedy policy plays the evaluation
+seeds (an sb3 callback, so the exploration schedule spans the whole budget).
+Checkpoints hold the networks' and optimizers' tensors, the replay buffer's
+arrays and the counters as JSON, never a pickle.  A resumed run continues
+from its checkpoint with a fresh episode (sb3 cannot restore an episode in
+progress), so its curve after the resume point is not that of an
+uninterrupted run; the learning schedule is the same.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3 import DQN, SAC, TD3, HerReplayBuffer
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+
+from ot_bench.evaluation import Score, evaluate
+from ot_bench.io import atomic_directory, write_json
+
+from .learner import (
+    Callback,
+    Learner,
+    buffer_state,
+    global_rng_state,
+    jsonable,
+    set_buffer_state,
+    set_global_rng_state,
+)  # fmt: skip
+
+ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN, "sac": SAC, "td3": TD3}
+COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
+
+
+class FlatLearner(Learner):
+    """One stable-baselines3 model on the task's raw env; the config names the algorithm and its arguments."""
+
+    name = "flat-dqn"
+    families = ("flat",)
+    curve_columns = ("env_steps", "episodes", "success", "mean_return")
+
+    def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
+        super().__init__(task, config, seed)
+        algorithm = self.config["algorithm"]
+        if algorithm not in ALGORITHMS:
+            raise ValueError(f"unknown algorithm {algorithm!r}; valid algorithms: {', '.join(ALGORITHMS)}")
+        self.env = self._make_env()
+        self.eval_env = self._make_env()
+        arguments = dict(self.config["arguments"])
+        if self.config["hindsight"]:
+            arguments["replay_buffer_class"] = HerReplayBuffer
+            arguments["replay_buffer_kwargs"] = dict(self.config["hindsight_arguments"])
+        policy = "MultiInputPolicy" if isinstance(self.env.observation_space, spaces.Dict) else "MlpPolicy"
+        self.model = ALGORITHMS[algorithm](policy, self.env, seed=seed, device="cpu", verbose=0, **arguments)
+        self._discrete = isinstance(self.env.action_space, spaces.Discrete)
+
+    def _make_env(self) -> gym.Env:
+        return gym.make(self.world.env_id(self.root), **self.config["env"])
+
+    def learn(self, budget: int, callback: Callback | None = None) -> FlatLearner:
+        """Train until ``budget`` environment steps in all (a resumed learner counts its earlier steps)."""
+        remaining = budget - self.model.num_timesteps
+        if remaining > 0:
+            self.model.learn(remaining, callback=_Evaluations(self, callback), reset_num_timesteps=False)
+        self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
+        return self
+
+    def act(self, observation: Any) -> Any:
+        action = self.model.predict(observation, deterministic=True)[0]
+        return int(action) if self._discrete else action
+
+    def policy(self, env: gym.Env) -> FlatLearner:
+        return self
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        return self.act(observation), None
+
+    def _evaluate(self, callback: Callback | None) -> None:
+        self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
+        score: Score = evaluate(self.act, self.eval_env, self._eval_seeds)
+        point = {
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "success": score.success_rate,
+            "mean_return": score.mean_return,
+        }
+        self._record(point, callback)
+
+    def metrics(self) -> dict[str, Any]:
+        last = self.curve[-1] if self.curve else {"success": None, "mean_return": None}
+        return {
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "final_success": last["success"],
+            "final_return": last["mean_return"],
+            "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
+        }
+
+    # -- saving ------------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> None:
+        """Tensors (networks, optimizers, sb3's extra variables), the replay buffer's arrays, counters as JSON."""
+        model = self.model
+        with atomic_directory(Path(path)) as folder:
+            tensors = {"parameters": model.get_parameters(), "torch_rng": torch.get_rng_state()}
+            tensors["variables"] = {name: _attribute(model, name) for name in model._get_torch_save_params()[1]}
+            torch.save(tensors, folder / "model.pt")
+            arrays, scalars = buffer_state(model.replay_buffer)
+            np.savez(folder / "replay_buffer.npz", **arrays)
+            write_json(
+                folder / "learner.json",
+                {
+                    "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
+                    "curve": self.curve, "next_eval": self._next_eval, "buffer": scalars,
+                    "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
+                    "numpy_rng": global_rng_state(),
+                    "eval_env_rng": jsonable(self.eval_env.unwrapped.np_random.bit_generator.state),
+                },
+            )  # fmt: skip
+
+    @classmethod
+    def load(cls, path: str | Path) -> FlatLearner:
+        path = Path(path)
+        state = json.loads((path / "learner.json").read_text())
+        if state["learner"] != cls.name:
+            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
+        learner = cls(state["task"], state["config"], state["seed"])
+        model = learner.model
+        tensors = torch.load(path / "model.pt", weights_only=True)
+        model.set_parameters(tensors["parameters"], exact_match=True, device="cpu")
+        for name, value in tensors["variables"].items():
+            _attribute(model, name).data.copy_(value)
+        with np.load(path / "replay_buffer.npz", allow_pickle=False) as arrays:
+            set_buffer_state(model.replay_buffer, arrays, state["buffer"])
+        for name, value in state["counters"].items():
+            setattr(model, name, value)
+        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
+        learner.env_steps, learner.episodes = model.num_timesteps, model._episode_num
+        # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
+        model.env.seed(learner.seed * 1_000_003 + model.num_timesteps)
+        learner.eval_env.unwrapped.np_random.bit_generator.state = state["eval_env_rng"]
+        set_global_rng_state(state["numpy_rng"])
+        torch.set_rng_state(tensors["torch_rng"])
+        return learner
+
+
+class _Evaluations(BaseCallback):
+    """sb3's hook after every environment step: evaluate when the next evaluation is due."""
+
+    def __init__(self, learner: FlatLearner, callback: Callback | None) -> None:
+        super().__init__()
+        self.learner, self.user_callback = learner, callback
+
+    def _on_step(self) -> bool:
+        learner = self.learner
+        if self.model.num_timesteps >= learner._next_eval:
+            learner._next_eval += learner.config["eval_every"]
+            learner._evaluate(self.user_callback)
+        return True
+
+
+def _attribute(model: BaseAlgorithm, dotted: str) -> Any:
+    value: Any = model
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value

@@ -1,0 +1,339 @@
+"""hac: Hierarchical Actor-Critic (Levy, Konidaris, Platt, Saenko, ICLR 2019) for Fetch and Stack.
+
+``levels`` DDPG actor-critics, one above the other.  The top level's goal is
+the task's (every block at its tower spot); each level above the bottom
+proposes a subgoal for the level below, a point of the *subgoal space*: the
+gripper position and every block position (what the bottom level can be
+asked to bring about).  Every level acts at most ``horizon`` times per goal it
+is given; the bottom level's actions are the env's.  A goal is reached when
+every point (gripper, blocks) is within ``goal_distance`` of its target.
+
+The three kinds of transition that make HAC learn in parallel at all levels:
+
+* **hindsight action**: a level's action is stored as the subgoal the level
+  below actually reached, so higher levels learn as if the lower ones were
+  already good;
+* **hindsight goal**: after a level's ``horizon`` attempts, its transitions
+  are stored again with goals that were reached later in the same attempts
+  (the HER idea), each rewarded 0 when it reaches that goal, else -1;
+* **subgoal testing**: with probability ``subgoal_test``, a subgoal is tried
+  with every level below acting greedily; a missed one is stored with reward
+  ``-horizon`` and no future, so levels propose subgoals the levels below can reach.
+
+Rewards are -1 per attempt, 0 at the goal (which ends the value's future);
+the critics output ``-horizon * sigmoid(x)``, so values stay in HAC's
+``[-horizon, 0]``.  Each level has stable-baselines3's replay buffer of
+(state + goal, action) transitions, updated by ``gradient_steps`` DDPG steps
+after every episode.  Facts and defaults: ``../shared/ANCHORS.md`` section 3;
+values: ``configs/hac/stacking.toml``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.buffers import ReplayBuffer
+from torch import nn
+
+from ot_bench.envs.stacking.env import SPEC
+from ot_bench.evaluation import evaluate
+from ot_bench.io import atomic_directory, write_json
+
+from .learner import Callback, Learner, global_rng_state, jsonable, set_global_rng_state
+
+BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones")
+
+
+def mlp(n_inputs: int, n_outputs: int, hidden: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(n_inputs, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
+        nn.ReLU(), nn.Linear(hidden, n_outputs),
+    )  # fmt: skip
+
+
+class Level:
+    """One level's actor, critic (bounded to [-horizon, 0]), their target copies, optimizers and memory."""
+
+    def __init__(self, n_state: int, n_goal: int, action_low: np.ndarray, action_high: np.ndarray, config: dict):
+        self.low, self.high = action_low.astype(np.float32), action_high.astype(np.float32)
+        self.centre, self.scale = (self.high + self.low) / 2, (self.high - self.low) / 2
+        n_in, n_action, hidden = n_state + n_goal, len(action_low), config["hidden"]
+        self.bound = float(config["horizon"])
+        self.actor, self.critic = mlp(n_in, n_action, hidden), mlp(n_in + n_action, 1, hidden)
+        self.actor_target, self.critic_target = mlp(n_in, n_action, hidden), mlp(n_in + n_action, 1, hidden)
+        self.actor_target.load_state_dict(self.actor.state_dict())
+        self.critic_target.load_state_dict(self.critic.state_dict())
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config["actor_learning_rate"])
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=config["critic_learning_rate"])
+        self.memory = ReplayBuffer(
+            config["memory_size"], spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
+            spaces.Box(self.low, self.high, dtype=np.float32), device="cpu", handle_timeout_termination=False,
+        )  # fmt: skip
+
+    def policy(self, inputs: torch.Tensor, target: bool = False) -> torch.Tensor:
+        actor = self.actor_target if target else self.actor
+        return torch.as_tensor(self.centre) + torch.as_tensor(self.scale) * torch.tanh(actor(inputs))
+
+    def value(self, inputs: torch.Tensor, action: torch.Tensor, target: bool = False) -> torch.Tensor:
+        critic = self.critic_target if target else self.critic
+        return -self.bound * torch.sigmoid(critic(torch.cat([inputs, action], dim=1)))
+
+    def act(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            inputs = torch.as_tensor(np.concatenate([state, goal]), dtype=torch.float32)[None]
+            return self.policy(inputs)[0].numpy()
+
+    def store(self, state, goal, action, reward: float, next_state, done: bool) -> None:
+        self.memory.add(
+            np.concatenate([state, goal])[None], np.concatenate([next_state, goal])[None], np.asarray(action)[None],
+            np.array([reward]), np.array([done]), [{}],
+        )  # fmt: skip
+
+    def update(self, steps: int, batch_size: int, gamma: float, tau: float) -> None:
+        if self.memory.size() < batch_size:
+            return
+        for _ in range(steps):
+            batch = self.memory.sample(batch_size)
+            with torch.no_grad():
+                next_value = self.value(batch.next_observations, self.policy(batch.next_observations, True), True)
+                goal = batch.rewards + gamma * (1.0 - batch.dones) * next_value
+            critic_loss = nn.functional.mse_loss(self.value(batch.observations, batch.actions), goal)
+            self.critic_optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic_optimizer.step()
+            actor_loss = -self.value(batch.observations, self.policy(batch.observations)).mean()
+            self.actor_optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
+                for p, t in zip(net.parameters(), target.parameters(), strict=True):
+                    t.data.mul_(1 - tau).add_(tau * p.data)
+
+    def networks(self) -> dict[str, Any]:
+        return {
+            name: getattr(self, name)
+            for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
+        }
+
+
+class HAC(Learner):
+    """Hierarchical Actor-Critic on a stacking task (the module docstring has the method)."""
+
+    name = "hac"
+    families = ("hac",)
+    curve_columns = ("env_steps", "episodes", "success", "mean_return")
+
+    def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
+        super().__init__(task, config, seed)
+        self.env = gym.make(self.world.env_id(self.root), **self.config["env"])
+        self.eval_env = gym.make(self.world.env_id(self.root), **self.config["env"])
+        self.rng = np.random.default_rng(seed)
+        world = self.env.unwrapped
+        n_blocks = world.n_blocks
+        self.subgoal_low, self.subgoal_high = _subgoal_bounds(n_blocks)
+        n_state = world.observation_space["observation"].shape[0]
+        n_subgoal, n_goal = 3 * (n_blocks + 1), 3 * n_blocks
+        c = self.config
+        if c["levels"] < 2:
+            raise ValueError(f"hac needs at least 2 levels, got levels={c['levels']}")
+        action = self.env.action_space
+        self.levels = [Level(n_state, n_subgoal, action.low, action.high, c)]
+        for number in range(1, c["levels"]):
+            self.levels.append(
+                Level(
+                    n_state, n_goal if number == c["levels"] - 1 else n_subgoal, self.subgoal_low, self.subgoal_high, c
+                )
+            )
+        self._observation: dict[str, np.ndarray] | None = None
+        self._done = False
+        self._plan: list[list[Any]] = []  # acting: per level, its current goal and the attempts it has left
+
+    # -- the goal spaces ---------------------------------------------------------------------
+
+    @staticmethod
+    def state(observation: dict[str, np.ndarray]) -> np.ndarray:
+        return np.clip(observation["observation"], -10.0, 10.0).astype(np.float32)
+
+    def achieved(self, observation: dict[str, np.ndarray], level: int) -> np.ndarray:
+        """What a level's goal is compared with: the task's goal at the top, gripper + blocks below it."""
+        if level == len(self.levels) - 1:
+            return observation["achieved_goal"].astype(np.float32)
+        return np.concatenate([observation["observation"][:3], observation["achieved_goal"]]).astype(np.float32)
+
+    def reached(self, achieved: np.ndarray, goal: np.ndarray) -> bool:
+        points = np.abs(achieved - goal).reshape(-1, 3)
+        return bool(np.linalg.norm(points, axis=1).max() < self.config["goal_distance"])
+
+    # -- learning ----------------------------------------------------------------------------
+
+    def learn(self, budget: int, callback: Callback | None = None) -> HAC:
+        c = self.config
+        while self.env_steps < budget:
+            observation, _ = self.env.reset(seed=self.seed * 1_000_003 + self.episodes)
+            self._observation = observation
+            self._done = False
+            self._run(len(self.levels) - 1, observation["desired_goal"].astype(np.float32), False, budget)
+            self.episodes += 1
+            for level in self.levels:
+                level.update(c["gradient_steps"], c["batch_size"], c["gamma"], c["tau"])
+            if self.env_steps >= self._next_eval:
+                self._next_eval += c["eval_every"]
+                score = evaluate(self.act, self.eval_env, self._eval_seeds)
+                point = {
+                    "env_steps": self.env_steps,
+                    "episodes": self.episodes,
+                    "success": score.success_rate,
+                    "mean_return": score.mean_return,
+                }
+                self._record(point, callback)
+        return self
+
+    def _run(self, number: int, goal: np.ndarray, testing: bool, budget: int) -> None:
+        """Level ``number`` pursues ``goal`` for at most ``horizon`` attempts (the top level: to the episode's end)."""
+        c, level = self.config, self.levels[number]
+        top = number == len(self.levels) - 1
+        trajectory: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        attempts = 0
+        while not self._done and (top or attempts < c["horizon"]):
+            attempts += 1
+            observation = self._observation
+            state = self.state(observation)
+            action = level.act(state, goal)
+            if not testing:
+                action = self._explore(action, level)
+            if number == 0:
+                observation, _, terminated, truncated, info = self.env.step(action)
+                self.env_steps += 1
+                self._observation = observation
+                self._done = terminated or truncated or bool(info.get("is_success")) or self.env_steps >= budget
+                stored_action = action
+            else:
+                test = testing or self.rng.random() < c["subgoal_test"]
+                self._run(number - 1, action, test, budget)
+                observation = self._observation
+                reached_below = self.achieved(observation, number - 1)
+                if test and not self.reached(reached_below, action):  # subgoal testing: a missed subgoal
+                    level.store(state, goal, action, -float(c["horizon"]), self.state(observation), True)
+                stored_action = reached_below  # hindsight action: what the level below did reach
+            achieved = self.achieved(observation, number)
+            hit = self.reached(achieved, goal)
+            level.store(state, goal, stored_action, 0.0 if hit else -1.0, self.state(observation), hit)
+            trajectory.append((state, stored_action, self.state(observation), achieved))
+            if hit:
+                break
+        self._hindsight_goals(level, trajectory)
+
+    def _hindsight_goals(self, level: Level, trajectory: list) -> None:
+        """HER at every level: each transition again, with goals reached later in the same attempts."""
+        for index, (state, action, next_state, _) in enumerate(trajectory):
+            for later in self.rng.integers(index, len(trajectory), size=self.config["hindsight_goals"]):
+                goal = trajectory[later][3]
+                hit = self.reached(trajectory[index][3], goal)
+                level.store(state, goal, action, 0.0 if hit else -1.0, next_state, hit)
+
+    def _explore(self, action: np.ndarray, level: Level) -> np.ndarray:
+        """Gaussian noise of ``noise`` x the action range, or, with ``random_action``, a uniform action."""
+        if self.rng.random() < self.config["random_action"]:
+            return self.rng.uniform(level.low, level.high).astype(np.float32)
+        noisy = action + self.rng.normal(0.0, self.config["noise"], action.shape) * level.scale
+        return np.clip(noisy, level.low, level.high).astype(np.float32)
+
+    # -- acting ------------------------------------------------------------------------------
+
+    def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """The greedy hierarchy, one primitive action per call: subgoals are kept until reached or spent."""
+        top = len(self.levels) - 1
+        if self.eval_env.unwrapped.elapsed_steps == 0 or not self._plan:
+            self._plan = [[None, 0] for _ in self.levels]
+        self._plan[top] = [observation["desired_goal"].astype(np.float32), np.inf]
+        state = self.state(observation)
+        # From the top down, a level sets a new subgoal below once the last is reached or its attempts are spent.
+        for number in range(top, 0, -1):
+            goal, attempts = self._plan[number - 1]
+            if goal is None or attempts <= 0 or self.reached(self.achieved(observation, number - 1), goal):
+                self._plan[number - 1] = [self.levels[number].act(state, self._plan[number][0]), self.config["horizon"]]
+                self._plan[number][1] -= 1
+                for lower in range(number - 1):
+                    self._plan[lower] = [None, 0]
+        self._plan[0][1] -= 1
+        return self.levels[0].act(state, self._plan[0][0])
+
+    def policy(self, env: gym.Env) -> HAC:
+        self.eval_env = env
+        return self
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        return self.act(observation), None
+
+    def metrics(self) -> dict[str, Any]:
+        last = self.curve[-1] if self.curve else {"success": None, "mean_return": None}
+        return {
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "final_success": last["success"],
+            "final_return": last["mean_return"],
+            "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
+        }
+
+    # -- saving ------------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> None:
+        with atomic_directory(Path(path)) as folder:
+            tensors = {
+                f"level{i}": {name: net.state_dict() for name, net in level.networks().items()}
+                for i, level in enumerate(self.levels)
+            }
+            tensors["torch_rng"] = torch.get_rng_state()
+            torch.save(tensors, folder / "networks.pt")
+            memories = {}
+            for i, level in enumerate(self.levels):
+                np.savez(folder / f"memory{i}.npz", **{name: getattr(level.memory, name) for name in BUFFER_FIELDS})
+                memories[i] = {"pos": level.memory.pos, "full": level.memory.full}
+            write_json(
+                folder / "learner.json",
+                {
+                    "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
+                    "curve": self.curve, "next_eval": self._next_eval, "env_steps": self.env_steps,
+                    "episodes": self.episodes, "memories": memories, "rng": jsonable(self.rng.bit_generator.state),
+                    "numpy_rng": global_rng_state(),
+                },
+            )  # fmt: skip
+
+    @classmethod
+    def load(cls, path: str | Path) -> HAC:
+        path = Path(path)
+        state = json.loads((path / "learner.json").read_text())
+        if state["learner"] != cls.name:
+            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
+        learner = cls(state["task"], state["config"], state["seed"])
+        tensors = torch.load(path / "networks.pt", weights_only=True)
+        for i, level in enumerate(learner.levels):
+            for name, net in level.networks().items():
+                net.load_state_dict(tensors[f"level{i}"][name])
+            with np.load(path / f"memory{i}.npz", allow_pickle=False) as memory:
+                for name in BUFFER_FIELDS:
+                    getattr(level.memory, name)[:] = memory[name]
+            level.memory.pos, level.memory.full = state["memories"][str(i)]["pos"], state["memories"][str(i)]["full"]
+        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
+        learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
+        learner.rng.bit_generator.state = state["rng"]
+        set_global_rng_state(state["numpy_rng"])
+        torch.set_rng_state(tensors["torch_rng"])
+        return learner
+
+
+def _subgoal_bounds(n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """The subgoal space's box: the gripper's workspace, then each block over the table's start area, up to a tower."""
+    workspace, blocks = SPEC["workspace"], SPEC["blocks"]
+    table = SPEC["table"]["height"]
+    block_low = [*blocks["start_low"], table + blocks["half_size"]]
+    block_high = [*blocks["start_high"], table + blocks["half_size"] * (2 * n_blocks + 1)]
+    low = np.array(workspace["low"] + block_low * n_blocks, dtype=np.float32)
+    high = np.array(workspace["high"] + block_high * n_blocks, dtype=np.float32)
+    return low, high

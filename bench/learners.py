@@ -1,0 +1,164 @@
+"""The seed's learning comparisons (issue 5, section 3) as `ot-bench train` runs, with the seed's figures beside ours.
+
+    python bench/learners.py craft      [--seeds 5] [--budget 300000] [--jobs 2] [--out bench-runs]
+    python bench/learners.py stacking   [--seeds 5] [--budget 500000]
+    python bench/learners.py football   [--seeds 3] [--budget 2100000]
+
+Each (task, learner, seed) is one run directory under ``--out`` (resumable:
+a finished run is read back, an interrupted one continues), run by
+``ot-bench train`` in a pool of ``--jobs`` processes (one thread each).  The
+comparison learners get ``--beyond`` times the budget (issue 5: ovi and
+flat-dqn "on the same budget and at least 5x beyond it"; set ``--beyond 1``
+to give every learner the same budget).  Printed per task and learner: the
+episodes and steps at which the run first reached the threshold (median
+over the seeds that did, and how many did), the final success or goal
+difference, the wall-clock time and the learner's steps per second
+(environment plus learning), and the seed's figure for the same entry.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+THRESHOLD = 0.9
+# world -> (tasks, learners, the learner the budget is for, seed figures: (task, learner) -> text)
+SUITES = {
+    "craft": (
+        ("make-bridge", "get-gold"),
+        ("ours", "ovi", "flat-dqn"),
+        {
+            ("make-bridge", "ours"): "0.9 after 7974 +- 1853 episodes (Table 6)",
+            ("get-gold", "ours"): "0.9 after 10516 +- 2833 episodes (Table 6)",
+            ("make-bridge", "ovi"): "below ours at every level (Figures 4, 6)",
+            ("get-gold", "ovi"): "below ours at every level (Figures 4, 6)",
+        },
+    ),
+    "stacking": (
+        ("stack-3",),
+        ("ours", "hac"),
+        {
+            ("stack-3", "ours"): "success 1.0 after (4.5 +- 0.1) x 10^5 steps",
+            ("stack-3", "hac"): "success 0.138 after (67.2 +- 0.1) x 10^5 steps",
+        },
+    ),
+    "football": (
+        ("easy",),
+        ("ours", "ovi", "flat-dqn"),
+        {
+            ("easy", "ours"): "goal difference 5.79 +- 0.92 after 0.3M + 1.8M steps (Table 9)",
+            ("easy", "ovi"): "goal difference 1.2 +- 0.22 after 4.2M steps (Table 9)",
+            ("easy", "flat-dqn"): "1-player DQN: 8.16 +- 1.05 after 500M steps (Table 9)",
+        },
+    ),
+}
+DEFAULT_BUDGETS = {"craft": 300_000, "stacking": 500_000, "football": 2_100_000}
+DEFAULT_SEEDS = {"craft": 5, "stacking": 5, "football": 3}
+
+
+def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path) -> Path:
+    run = out / f"{world}-{task}" / learner / f"seed{seed}"
+    metrics = run / "metrics.json"
+    if metrics.exists() and json.loads(metrics.read_text()).get("budget") == budget:
+        return run
+    command = [sys.executable, "-m", "ot_bench.cli", "train", f"{world}/{task}", "--learner", learner]
+    command += ["--seed", str(seed), "--budget", str(budget), "--out", str(run)]
+    if (run / "config.json").exists():
+        command.append("--resume")
+    environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    result = subprocess.run(command, env=environment, capture_output=True, text=True)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(command)} failed:\n{result.stderr[-2000:]}")
+    return run
+
+
+def summary(run: Path) -> dict:
+    """A run's first point at the threshold, its final figures, its time and speed."""
+    with open(run / "curve.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    metrics = json.loads((run / "metrics.json").read_text())
+    column = "composed_success" if "composed_success" in rows[0] else "success"
+    reached = next((row for row in rows if row[column] not in ("", None) and float(row[column]) >= THRESHOLD), None)
+    return {
+        "reached_episodes": None if reached is None else int(reached["episodes"]),
+        "reached_steps": None if reached is None else int(reached["env_steps"]),
+        "final_success": metrics["final_success"],
+        "final_return": metrics["final_return"],
+        "wall_clock_s": metrics["wall_clock_s"],
+        "steps_per_s": metrics["steps_per_s"],
+        "env_steps": metrics["env_steps"],
+        "episodes": metrics["episodes"],
+    }
+
+
+def _median(values: list) -> str:
+    values = [v for v in values if v is not None]
+    return "-" if not values else f"{statistics.median(values):,.0f}"
+
+
+def _mean(values: list, digits: int = 2) -> str:
+    values = [v for v in values if v is not None]
+    if not values:
+        return "-"
+    spread = statistics.stdev(values) if len(values) > 1 else 0.0
+    return f"{statistics.fmean(values):.{digits}f} +- {spread:.{digits}f}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("world", choices=sorted(SUITES))
+    parser.add_argument("--seeds", type=int, help="seeds per learner (default: 5; football 3)")
+    parser.add_argument("--budget", type=int, help="environment steps for ours (default: per world)")
+    parser.add_argument("--beyond", type=float, default=1.0, help="the other learners' budget, times ours (1)")
+    parser.add_argument("--tasks", nargs="+", help="a subset of the world's tasks")
+    parser.add_argument("--learners", nargs="+", help="a subset of the world's learners")
+    parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)")
+    parser.add_argument("--out", type=Path, default=Path("bench-runs"), help="where the run directories go")
+    args = parser.parse_args()
+    tasks, learners, seed_figures = SUITES[args.world]
+    tasks, learners = args.tasks or tasks, args.learners or learners
+    seeds = range(args.seeds or DEFAULT_SEEDS[args.world])
+    budget = args.budget or DEFAULT_BUDGETS[args.world]
+    grid = [
+        (task, learner, seed, budget if learner == "ours" else int(budget * args.beyond))
+        for task in tasks
+        for learner in learners
+        for seed in seeds
+    ]
+    started = time.perf_counter()
+    with ThreadPoolExecutor(args.jobs) as pool:  # threads waiting on `ot-bench train` processes
+        runs = list(pool.map(lambda cell: train(args.world, *cell, args.out), grid))
+    elapsed = time.perf_counter() - started
+    by_cell: dict[tuple[str, str], list[dict]] = {}
+    for (task, learner, _, _), run in zip(grid, runs, strict=True):
+        by_cell.setdefault((task, learner), []).append(summary(run))
+    print(f"{args.world}: {len(seeds)} seeds, budget {budget:,} steps for ours, x{args.beyond:g} for the others")
+    print(f"threshold: success >= {THRESHOLD} (the composed agent's, for hierarchical learners)")
+    header = (
+        f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "
+        f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  seed's figure"
+    )
+    print(header)
+    for (task, learner), results in by_cell.items():
+        reached = sum(r["reached_episodes"] is not None for r in results)
+        episodes = _median([r["reached_episodes"] for r in results])
+        steps = _median([r["reached_steps"] for r in results])
+        print(
+            f"{task:<12} {learner:<9} {reached:>3}/{len(results):<3} {episodes:>9} {steps:>10} "
+            f"{_mean([r['final_success'] for r in results]):>15} {_mean([r['final_return'] for r in results]):>15} "
+            f"{statistics.fmean(r['wall_clock_s'] for r in results):>7.0f} "
+            f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {seed_figures.get((task, learner), '')}"
+        )
+    print(f"wall clock for the whole comparison: {elapsed:.0f} s with {args.jobs} jobs")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,143 @@
+"""Every reference learner on every world it applies to: smoke runs, checkpoints, and what each one promises."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import ot_bench
+from ot_bench import OptionPolicy, compose
+from ot_bench.baselines import LEARNERS, make_learner
+from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
+from ot_bench.envs.football.observation import ownership_view
+
+# Tiny budgets: a few evaluations of a few episodes each.
+SMOKE = {
+    ("ours", "stacking/stack-2"): {"eval_every": 1_000, "eval_episodes": 2},
+    ("ovi", "stacking/stack-2"): {"eval_every": 1_000, "eval_episodes": 2},
+    ("her", "stacking/stack-2"): {"eval_every": 1_000, "eval_episodes": 2},
+    ("ours", "football/easy"): {"eval_every": 1_000, "eval_episodes": 1, "level_steps": 1_500},
+    ("ovi", "football/easy"): {"eval_every": 1_000, "eval_episodes": 1, "nodes": {"*-attack": {"level_steps": 500}}},
+    ("flat-dqn", "craft/make-stick"): {"eval_every": 1_000, "eval_episodes": 3},
+    ("flat-dqn", "stacking/stack-1"): {"eval_every": 1_000, "eval_episodes": 2, "arguments": {"learning_starts": 1800}},
+    ("flat-dqn", "football/easy"): {"eval_every": 1_500, "eval_episodes": 1, "arguments": {"learning_starts": 200}},
+    ("hac", "stacking/stack-2"): {"eval_every": 1_000, "eval_episodes": 2, "gradient_steps": 5},
+}
+
+
+@pytest.mark.parametrize(("name", "task"), list(SMOKE))
+def test_each_learner_runs_on_each_world_it_applies_to(name, task):
+    budget = 3_000 if task.startswith("football") else 2_000  # a football episode is a 3000-step game
+    learner = make_learner(name, task, SMOKE[name, task], seed=0).learn(budget)
+    assert learner.env_steps >= budget and learner.episodes >= 1
+    assert learner.curve and set(learner.curve[0]) == set(learner.curve_columns)
+    assert learner.curve[-1]["env_steps"] <= learner.env_steps
+    metrics = learner.metrics()
+    assert {"env_steps", "episodes", "final_success", "final_return", "solved"} <= set(metrics)
+
+
+def test_a_learner_names_the_worlds_it_applies_to():
+    with pytest.raises(ValueError, match="'hac' does not apply to the craft world; it learns in: stacking"):
+        make_learner("hac", "craft/get-gold")
+    with pytest.raises(ValueError, match="'her' does not apply to the football world; it learns in: stacking"):
+        make_learner("her", "football/easy")
+    with pytest.raises(ValueError, match="unknown settings"):
+        make_learner("flat-dqn", "craft/get-wood", {"gama": 0.9})
+    with pytest.raises(ValueError, match="unknown algorithm 'ppo'"):
+        make_learner("flat-dqn", "craft/get-wood", {"algorithm": "ppo"})
+
+
+def test_football_level_one_sees_ownership_only_and_composes_on_the_full_observation():
+    full = gym.make("ot_bench/FootballTeam-Easy-v0")  # the task env's default observation (simple115)
+    masked = gym.make("ot_bench/FootballTeam-Easy-v0", observation_type="ownership")
+    for seed in (0, 1):
+        obs, _ = full.reset(seed=seed)
+        reference, _ = masked.reset(seed=seed)
+        for _ in range(200):
+            assert np.array_equal(ownership_view(obs), reference)
+            obs, *_ = full.step(np.full(11, 5))
+            reference, *_ = masked.step(np.full(11, 5))
+    learner = make_learner("ours", "football/easy", SMOKE["ours", "football/easy"])
+    assert learner.world.level_view("easy", 1) is ownership_view and learner.world.level_view("easy", 2) is None
+    assert learner.world.level_env_kwargs("easy-attack", 1) == {"observation_type": "simple115"}
+
+
+def test_flat_dqn_checkpoint_round_trip_and_resume(tmp_path):
+    config = {"eval_every": 1_000, "eval_episodes": 3}
+    learner = make_learner("flat-dqn", "craft/get-wood", config, seed=2).learn(2_000)
+    learner.save(tmp_path / "checkpoint")
+    loaded = LEARNERS["flat-dqn"].load(tmp_path / "checkpoint")
+    assert loaded.curve == learner.curve and loaded.env_steps == 2_000 and loaded.episodes == learner.episodes
+    before, after = learner.model.policy.state_dict(), loaded.model.policy.state_dict()
+    assert all(torch.equal(before[key], after[key]) for key in before)
+    assert np.array_equal(loaded.model.replay_buffer.observations, learner.model.replay_buffer.observations)
+    obs, _ = gym.make("ot_bench/Craft-GetWood-v0", coarse=True).reset(seed=0)
+    assert loaded.act(obs) == learner.act(obs)
+    loaded.learn(3_000)
+    assert loaded.curve[:2] == learner.curve and loaded.curve[-1]["env_steps"] == 3_000
+    again = LEARNERS["flat-dqn"].load(tmp_path / "checkpoint").learn(3_000)
+    assert again.curve == loaded.curve  # resuming is deterministic too
+
+
+def test_flat_dqn_is_deterministic():
+    config = {"eval_every": 1_000, "eval_episodes": 3}
+    runs = [make_learner("flat-dqn", "craft/get-wood", config, seed=s).learn(2_000).curve for s in (5, 5)]
+    assert runs[0] == runs[1]
+
+
+def test_flat_dqn_plays_one_football_player():
+    learner = make_learner("flat-dqn", "football/easy", SMOKE["flat-dqn", "football/easy"])
+    assert learner.env.action_space == gym.spaces.Discrete(19)
+
+
+def test_hac_resume_gives_the_uninterrupted_curve_and_values_stay_bounded(tmp_path):
+    config = {"eval_every": 500, "eval_episodes": 2, "gradient_steps": 3, "horizon": 10}
+    whole = make_learner("hac", "stacking/stack-1", config, seed=1).learn(1_000)
+    first = make_learner("hac", "stacking/stack-1", config, seed=1).learn(500)
+    first.save(tmp_path / "checkpoint")
+    resumed = LEARNERS["hac"].load(tmp_path / "checkpoint")
+    assert resumed.curve == first.curve
+    resumed.learn(1_000)
+    assert resumed.curve == whole.curve
+    level = whole.levels[0]
+    inputs = torch.randn(64, level.actor[0].in_features) * 10
+    values = level.value(inputs, level.policy(inputs))
+    assert (values <= 0).all() and (values >= -config["horizon"]).all()
+    assert len(whole.levels) == 2 and whole.levels[1].low.shape == (3 * 2,)  # subgoals: gripper + one block
+
+
+def test_hac_acts_within_the_action_space():
+    learner = make_learner("hac", "stacking/stack-2", {"eval_episodes": 1})
+    env = gym.make("ot_bench/Stack-2-v0")
+    agent = learner.policy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(50):
+        action = agent.act(obs)
+        assert env.action_space.contains(action)
+        obs, *_ = env.step(action)
+
+
+def test_hindsight_memory_keeps_each_transitions_discount():
+    env = ot_bench.make("stacking/stack-1", level=2)
+    config = DQNConfig(memory_size=100, batch_size=16, learn_every=10**9, learning_rate=0.0, gradient_steps=1)
+    her = {"n_sampled_goal": 4, "goal_selection_strategy": "future"}
+    agent = SMDPDQN(env.observation_space, env.action_space.n, config, 0, hindsight=(env, her))
+    obs, _ = env.reset(seed=0)
+    for step, discount in enumerate((0.5, 0.25, 0.125)):
+        next_obs, reward, _, _, info = env.step(step)
+        agent.observe(obs, step, reward, next_obs, False, discount, info["duration"], truncated=step == 2)
+        obs = next_obs
+    batch = agent.memory.sample(16)
+    assert batch.discounts.shape == (16, 1)
+    by_action = {int(a): float(d) for a, d in zip(batch.actions.ravel(), batch.discounts.ravel(), strict=True)}
+    assert by_action == {a: d for a, d in enumerate((0.5, 0.25, 0.125)) if a in by_action}
+    assert agent._inputs(batch.observations).shape == (16, agent.q[0].in_features)
+
+
+def test_a_composed_option_that_cannot_start_idles_on_the_raw_env():
+    raw = gym.make("ot_bench/Stack-1-v0")
+    lift_first = {"stack-1": lambda obs: 0, "stack-1-place-0": lambda obs: 2}  # "lift block 0": nothing held
+    agent = OptionPolicy(compose("stacking/stack-1", lift_first, raw), raw)
+    obs, _ = raw.reset(seed=0)
+    action = agent.act(obs)
+    assert np.array_equal(action, raw.unwrapped.idle_action())
