@@ -80,8 +80,21 @@ class FlatLearner(Learner):
         return self
 
     def act(self, observation: Any) -> Any:
+        """The greedy action (the deterministic one for SAC and TD3)."""
         action = self.model.predict(observation, deterministic=True)[0]
         return int(action) if self._discrete else action
+
+    def _evaluation_policy(self) -> Any:
+        """Greedy, or with ``eval_epsilon`` that often a random action, drawn from a generator fixed per point."""
+        epsilon, rng = self.config["eval_epsilon"], np.random.default_rng([self.seed, len(self.curve)])
+        space = self.eval_env.action_space
+
+        def policy(observation: Any) -> Any:
+            if epsilon and rng.random() < epsilon:
+                return int(rng.integers(space.n)) if self._discrete else rng.uniform(space.low, space.high)
+            return self.act(observation)
+
+        return policy
 
     def policy(self, env: gym.Env) -> FlatLearner:
         return self
@@ -91,7 +104,7 @@ class FlatLearner(Learner):
 
     def _evaluate(self, callback: Callback | None) -> None:
         self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
-        score: Score = evaluate(self.act, self.eval_env, self._eval_seeds)
+        score: Score = evaluate(self._evaluation_policy(), self.eval_env, self._eval_seeds)
         point = {
             "env_steps": self.env_steps,
             "episodes": self.episodes,

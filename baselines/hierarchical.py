@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import fnmatch
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +41,12 @@ from .learner import (
 from .smdp_dqn import SMDPDQN, DQNConfig
 
 CURVE_COLUMNS = (
-    "env_steps", "episodes", "level", "task", "success", "mean_return", "composed_success", "composed_return",
+    "env_steps", "episodes", "level", "task", "success", "mean_return", "train_success",
+    "composed_success", "composed_return",
 )  # fmt: skip
+
+# What promotes a level: the greedy evaluation's success, or the recent training episodes' (the seed's curves).
+PROMOTE_ON = ("evaluation", "training")
 
 
 class HierarchicalLearner(Learner):
@@ -55,6 +60,8 @@ class HierarchicalLearner(Learner):
 
     def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
         super().__init__(task, config, seed)
+        if self.config["promote_on"] not in PROMOTE_ON:
+            raise ValueError(f"unknown promote_on {self.config['promote_on']!r}; valid: {', '.join(PROMOTE_ON)}")
         for pattern, values in self.config["nodes"].items():
             unknown = sorted(set(values) - set(self.config) - {"nodes", "env"})
             if unknown:
@@ -91,32 +98,45 @@ class HierarchicalLearner(Learner):
         level_steps = self.node_config(node)["level_steps"]
         while self.env_steps < budget:
             observation, _ = env.reset(seed=self._level_seed(index) if agent.episodes == 0 else None)
-            done = False
+            mask, done = self._mask(env), False
             while not done:
-                action = agent.act(observation)
+                action = agent.act(observation, mask)
                 next_observation, reward, terminated, truncated, info = env.step(action)
                 # A goal-conditioned world never terminates: reaching the goal ends the episode.
                 terminated = terminated or bool(info.get("is_success"))
-                discount, duration = self._discount(node, info), info["duration"]
-                agent.observe(observation, action, reward, next_observation, terminated, discount, duration, truncated)
+                done = terminated or truncated
+                mask = None if done else self._mask(env)
+                discount, duration = self._discount(node, action >= env.n_templates, info), info["duration"]
+                agent.observe(
+                    observation, action, reward, next_observation, terminated, discount, duration, truncated, mask
+                )
                 self.env_steps += duration
-                observation, done = next_observation, terminated or truncated
-            agent.end_episode()
+                observation = next_observation
+            agent.end_episode(bool(info.get("is_success")))
             self.episodes += 1
             if self.env_steps >= self._next_eval or (level_steps and agent.steps >= level_steps):
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
                 if self._evaluate(level, node, callback):
                     return
 
-    def _discount(self, node: Node, info: dict[str, Any]) -> float:
-        """Top-down, the wrapper's (``gamma ** d`` for a template); bottom-up, the exact ``gamma ** duration``.
+    def _mask(self, env: OptionTemplateWrapper) -> np.ndarray | None:
+        """The options that can start now (the options framework's initiation sets), where the config masks."""
+        return env.action_mask() if self.config["mask_unavailable"] else None
 
-        Where a world gives discounts per decision (no horizon: stacking, football) both
-        learners discount a decision by the level's ``gamma``, as the seed's baselines do.
+    def _discount(self, node: Node, primitive: bool, info: dict[str, Any]) -> float:
+        """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).
+
+        A template top-down: the wrapper's ``gamma ** d`` (seed A.2.3, the world's gamma);
+        a learned option bottom-up: the exact ``primitive_gamma ** duration``.  Where a world
+        gives discounts per decision (no horizon: stacking, football) both learners discount
+        a decision by the level's ``gamma``, as the seed's baselines do.
         """
+        gamma = self.config.get("primitive_gamma", node.gamma)
+        if primitive:
+            return gamma
         if self.top_down or node.horizon is None:
             return info["discount"]
-        return node.gamma ** info["duration"]
+        return gamma ** info["duration"]
 
     def _level_seed(self, index: int) -> int:
         """Seeds a level's agent and its first training world: distinct per level, below EVALUATION_SEEDS."""
@@ -144,15 +164,42 @@ class HierarchicalLearner(Learner):
         """Every level on the task env's default observation, so the levels compose on one env (level views)."""
         return gym.make(self.world.env_id(task), **self.config["env"])
 
-    def _composed(self, task: str, env: gym.Env) -> Any:
-        return compose(f"{self.world.name}/{task}", {t: a.greedy for t, a in self.agents.items()}, env)
+    def _composed(self, task: str, env: gym.Env, rng: np.random.Generator | None = None) -> Any:
+        """The agent for ``task`` on ``env`` from the learned levels; with ``rng``, each level as evaluated."""
+        policies = {t: self._policy(t, env.unwrapped, rng) for t in self.agents}
+        return compose(f"{self.world.name}/{task}", policies, env)
+
+    def _policy(self, task: str, world: Any, rng: np.random.Generator | None = None) -> Callable[[Any], int]:
+        """A node's policy on ``world``: greedy (with ``rng``: as evaluated, see :meth:`_evaluation_policy`),
+        choosing only among the options that can start there where the config masks."""
+        agent, node = self.agents[task], self.hierarchy.node(task)
+        templates = [self.world.template(subtask) for subtask in node.subtasks]
+        primitives = [True] * (agent.n_actions - len(templates))
+
+        def mask() -> list[bool] | None:
+            return [t.precondition(world) for t in templates] + primitives if self.config["mask_unavailable"] else None
+
+        if rng is not None:
+            return self._evaluation_policy(agent, mask, rng)
+        return lambda observation: agent.greedy(observation, mask())
+
+    def _evaluation_policy(self, agent: SMDPDQN, mask: Callable[[], Any], rng: np.random.Generator) -> Callable:
+        """Greedy, or with ``eval_epsilon`` > 0 that often a random allowed action (DQN's evaluation protocol)."""
+        epsilon = self.config["eval_epsilon"]
+        return lambda observation: agent.choose(observation, mask(), epsilon, rng)
+
+    def _evaluation_rng(self) -> np.random.Generator:
+        """Fixed per evaluation point (the run's seed and how many points came before): resumable, reproducible."""
+        return np.random.default_rng([self.seed, len(self.curve)])
 
     def _evaluate(self, level: int, node: Node, callback: Callback | None) -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent."""
-        agent = self.agents[node.task]
-        score = evaluate(agent.greedy, self._node_env(level, node, "eval"), self._eval_seeds)
+        agent, env = self.agents[node.task], self._node_env(level, node, "eval")
+        policy = self._evaluation_policy(agent, lambda: self._mask(env), self._evaluation_rng())
+        score = evaluate(policy, env, self._eval_seeds)
         level_steps = self.node_config(node)["level_steps"]
-        finished = agent.steps >= level_steps if level_steps else score.success_rate >= self.config["promote_at"]
+        measured = score.success_rate if self.config["promote_on"] == "evaluation" else agent.training_success
+        finished = agent.steps >= level_steps if level_steps else measured >= self.config["promote_at"]
         if finished and node.task not in self.learned:
             self.learned.append(node.task)
         composed = self._composed_score() if len(self.learned) == len(self.order) else None
@@ -163,6 +210,7 @@ class HierarchicalLearner(Learner):
             "task": node.task,
             "success": score.success_rate,
             "mean_return": score.mean_return,
+            "train_success": agent.training_success,
             "composed_success": "" if composed is None else composed.success_rate,
             "composed_return": "" if composed is None else composed.mean_return,
         }
@@ -171,7 +219,7 @@ class HierarchicalLearner(Learner):
 
     def _composed_score(self) -> Score:
         raw = self._make_env(self.hierarchy.root)
-        agent = OptionPolicy(self._composed(self.hierarchy.root, raw), raw)
+        agent = OptionPolicy(self._composed(self.hierarchy.root, raw, self._evaluation_rng()), raw)
         return evaluate(agent.act, raw, self._eval_seeds)
 
     # -- acting ------------------------------------------------------------------------------
@@ -200,6 +248,7 @@ class HierarchicalLearner(Learner):
                 agents[task] = {
                     "file": i, "episodes": agent.episodes, "steps": agent.steps,
                     "steps_since_learning": agent.steps_since_learning, "steps_since_target": agent.steps_since_target,
+                    "recent": list(agent.recent),
                     "memory": scalars, "rng": agent.rng.bit_generator.state,
                 }  # fmt: skip
             envs = {key: jsonable(env.unwrapped.np_random.bit_generator.state) for key, env in self._envs.items()}
@@ -242,6 +291,7 @@ class HierarchicalLearner(Learner):
             agent.episodes, agent.steps = saved["episodes"], saved["steps"]
             agent.steps_since_learning = saved["steps_since_learning"]
             agent.steps_since_target = saved["steps_since_target"]
+            agent.recent.extend(saved["recent"])
             agent.rng.bit_generator.state = saved["rng"]
             learner.agents[node.task] = agent
         for key, rng_state in state["envs"].items():

@@ -12,6 +12,7 @@ terminal state), ``Q_target`` being a copy of the network refreshed every
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -39,6 +40,7 @@ class DQNConfig:
     epsilon_end: float = 0.05
     epsilon_decay: float = 0.999  # per episode: epsilon = max(end, start * decay ** episodes)
     hidden: int = 128
+    train_window: int = 100  # training episodes behind ``training_success``
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> DQNConfig:
@@ -52,49 +54,62 @@ class DQNConfig:
         return asdict(self)
 
 
-class _Discounts:
-    """Keeps each transition's discount (``info["discount"]``) beside a stable-baselines3 buffer's arrays."""
+class _SMDPFields:
+    """Keeps each transition's discount and the actions available after it beside a stable-baselines3 buffer.
+
+    ``infos`` carry ``discount`` and, optionally, ``next_mask`` (which options
+    can start in the next state; all by default).  After :meth:`sample`,
+    ``next_masks`` holds the sampled transitions' masks, in the batch's order.
+    """
 
     buffer_size: int
     n_envs: int
     pos: int
+    action_space: spaces.Discrete
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.discounts = np.zeros((self.buffer_size, self.n_envs), dtype=np.float32)
+        self.masks = np.ones((self.buffer_size, self.n_envs, int(self.action_space.n)), dtype=bool)
+        self.next_masks = torch.ones(0, int(self.action_space.n), dtype=torch.bool)
 
     def add(self, obs: Any, next_obs: Any, action: Any, reward: Any, done: Any, infos: list[dict[str, Any]]) -> None:
         self.discounts[self.pos] = [info["discount"] for info in infos]
+        self.masks[self.pos] = [info.get("next_mask", True) for info in infos]
         super().add(obs, next_obs, action, reward, done, infos)
 
+    def _with_fields(self, samples: Any, parts: list[tuple[np.ndarray, np.ndarray]]) -> Any:
+        discounts = np.concatenate([self.discounts[rows, envs] for rows, envs in parts])
+        self.next_masks = torch.as_tensor(np.concatenate([self.masks[rows, envs] for rows, envs in parts]))
+        return samples._replace(discounts=self.to_torch(discounts.reshape(-1, 1)))
 
-class SMDPReplayBuffer(_Discounts, ReplayBuffer):
-    """stable-baselines3's replay buffer, with each transition's discount in the samples."""
+
+class SMDPReplayBuffer(_SMDPFields, ReplayBuffer):
+    """stable-baselines3's replay buffer, with each transition's discount and next action mask."""
 
     def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> ReplayBufferSamples:
         samples = super()._get_samples(batch_inds, env)
-        return samples._replace(discounts=self.to_torch(self.discounts[batch_inds, 0].reshape(-1, 1)))
+        return self._with_fields(samples, [(batch_inds, np.zeros_like(batch_inds))])
 
 
-class SMDPHerReplayBuffer(_Discounts, HerReplayBuffer):
-    """stable-baselines3's hindsight replay buffer, with each transition's discount in the samples.
+class SMDPHerReplayBuffer(_SMDPFields, HerReplayBuffer):
+    """stable-baselines3's hindsight replay buffer, with each transition's discount and next action mask.
 
-    A relabelled transition keeps its discount (it depends on the option's
-    duration, not on the goal) and is rewarded by the env's ``compute_reward``
-    at the state where the option ended.
+    A relabelled transition keeps both (they depend on the option and the
+    state, not on the goal) and is rewarded by the env's ``compute_reward`` at
+    the state where the option ended.
     """
 
     def sample(self, batch_size: int, env: Any = None) -> DictReplayBufferSamples:
-        self._sampled: list[np.ndarray] = []  # filled by the real, then the virtual part, in sample()'s order
-        samples = super().sample(batch_size, env)
-        return samples._replace(discounts=self.to_torch(np.concatenate(self._sampled).reshape(-1, 1)))
+        self._parts: list[tuple[np.ndarray, np.ndarray]] = []  # the real, then the virtual part, as sample() joins them
+        return self._with_fields(super().sample(batch_size, env), self._parts)
 
     def _get_real_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None) -> Any:
-        self._sampled.append(self.discounts[batch_indices, env_indices])
+        self._parts.append((batch_indices, env_indices))
         return super()._get_real_samples(batch_indices, env_indices, env)
 
     def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None) -> Any:
-        self._sampled.append(self.discounts[batch_indices, env_indices])
+        self._parts.append((batch_indices, env_indices))
         return super()._get_virtual_samples(batch_indices, env_indices, env)
 
 
@@ -143,6 +158,7 @@ class SMDPDQN:
         self.target = q_network(n_inputs, n_actions, config.hidden)
         self.target.load_state_dict(self.q.state_dict())
         self.episodes = 0
+        self.recent: deque[bool] = deque(maxlen=config.train_window)  # the last training episodes' successes
         self.steps = 0  # primitive steps observed
         self.steps_since_learning = 0
         self.steps_since_target = 0
@@ -160,22 +176,38 @@ class SMDPDQN:
         c = self.config
         return max(c.epsilon_end, c.epsilon_start * c.epsilon_decay**self.episodes)
 
-    def greedy(self, observation: Any) -> int:
+    def greedy(self, observation: Any, mask: np.ndarray | None = None) -> int:
+        """The best action; with ``mask``, the best of those it allows (the options that can start)."""
         with torch.no_grad():
-            return int(self.q(torch.as_tensor(self.features(observation))[None]).argmax())
+            values = self.q(torch.as_tensor(self.features(observation))[None])[0]
+        if mask is not None and np.any(mask):
+            values = values.masked_fill(~torch.as_tensor(mask), -torch.inf)
+        return int(values.argmax())
 
-    def act(self, observation: Any) -> int:
-        if self.rng.random() < self.epsilon:
-            return int(self.rng.integers(self.n_actions))
-        return self.greedy(observation)
+    def act(self, observation: Any, mask: np.ndarray | None = None) -> int:
+        """The exploring policy: epsilon-greedy with the decayed epsilon."""
+        return self.choose(observation, mask, self.epsilon, self.rng)
+
+    def choose(self, observation: Any, mask: Any, epsilon: float, rng: np.random.Generator) -> int:
+        """With probability ``epsilon`` an action ``mask`` allows, drawn from ``rng``; else the greedy one."""
+        if epsilon and rng.random() < epsilon:
+            allowed = np.flatnonzero(mask) if mask is not None and np.any(mask) else np.arange(self.n_actions)
+            return int(rng.choice(allowed))
+        return self.greedy(observation, mask)
 
     def observe(
         self, observation: Any, action: int, reward: float, next_observation: Any,
         terminated: bool, discount: float, duration: int, truncated: bool = False,
+        next_mask: np.ndarray | None = None,
     ) -> None:  # fmt: skip
-        """Store one SMDP transition (``duration`` primitive steps); learn when a phase is due."""
+        """Store one SMDP transition (``duration`` primitive steps); learn when a phase is due.
+
+        ``next_mask``: the actions that can start in ``next_observation`` (the
+        target maximises over those only); all, when not given.
+        """
+        info = {"discount": discount, "next_mask": True if next_mask is None else next_mask}
         if self.hindsight:  # whole observations, goals included, and episode ends for the relabelling
-            info = {"discount": discount, "TimeLimit.truncated": truncated and not terminated}
+            info["TimeLimit.truncated"] = truncated and not terminated
             self.memory.add(
                 {k: v[None] for k, v in observation.items()}, {k: v[None] for k, v in next_observation.items()},
                 np.array([[action]]), np.array([reward]), np.array([terminated or truncated]), [info],
@@ -183,7 +215,7 @@ class SMDPDQN:
         else:
             self.memory.add(
                 self.features(observation)[None], self.features(next_observation)[None], np.array([[action]]),
-                np.array([reward]), np.array([terminated]), [{"discount": discount}],
+                np.array([reward]), np.array([terminated]), [info],
             )  # fmt: skip
         self.steps += duration
         self.steps_since_learning += duration
@@ -201,8 +233,14 @@ class SMDPDQN:
             return torch.cat([observations[key].float() for key in self.observation_space.spaces], dim=1)
         return observations
 
-    def end_episode(self) -> None:
+    def end_episode(self, success: bool = False) -> None:
         self.episodes += 1
+        self.recent.append(success)
+
+    @property
+    def training_success(self) -> float:
+        """The success rate of the last ``train_window`` training episodes (exploring): the seed's "average reward"."""
+        return sum(self.recent) / len(self.recent) if self.recent else 0.0
 
     def learn(self) -> None:
         stored = self.memory.size()
@@ -212,8 +250,9 @@ class SMDPDQN:
         for _ in range(self.config.gradient_steps):
             batch = self.memory.sample(min(self.config.batch_size, stored))
             observations, next_observations = self._inputs(batch.observations), self._inputs(batch.next_observations)
-            with torch.no_grad():  # double DQN: the online network picks, the frozen copy values
-                pick = self.q(next_observations).argmax(dim=1, keepdim=True)
+            allowed = self.memory.next_masks
+            with torch.no_grad():  # double DQN: the online network picks (among allowed actions), the copy values
+                pick = self.q(next_observations).masked_fill(~allowed, -torch.inf).argmax(dim=1, keepdim=True)
                 best_next = target(next_observations).gather(1, pick)
                 goal = batch.rewards + batch.discounts * (1.0 - batch.dones) * best_next
             value = self.q(observations).gather(1, batch.actions.long())

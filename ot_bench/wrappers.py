@@ -6,6 +6,7 @@ from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 from .hierarchy import Hierarchy, Node
@@ -67,6 +68,11 @@ class OptionTemplateWrapper(gym.Wrapper):
     @property
     def action_names(self) -> tuple[str, ...]:
         return tuple(option.name for option in self.options)
+
+    def action_mask(self) -> np.ndarray:
+        """Which actions can start now: each option's precondition on the world (primitives always can)."""
+        world = self.env.unwrapped
+        return np.array([option.precondition(world) for option in self.options], dtype=bool)
 
     def replace(self, subtask: str, option: Option) -> None:
         """Use ``option`` (typically a :class:`LearnedOption`) where the template for ``subtask`` stood."""
