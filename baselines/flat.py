@@ -17,7 +17,6 @@ uninterrupted run; the learning schedule is the same.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -29,29 +28,27 @@ from stable_baselines3 import DQN, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
-from ot_bench.evaluation import Score, evaluate
+from ot_bench.evaluation import evaluate
 from ot_bench.io import atomic_directory, write_json
 
 from .learner import (
     Callback,
-    Learner,
+    SinglePolicyLearner,
     buffer_state,
-    global_rng_state,
     jsonable,
     set_buffer_state,
     set_global_rng_state,
-)  # fmt: skip
+)
 
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN, "sac": SAC, "td3": TD3}
 COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
 
 
-class FlatLearner(Learner):
+class FlatLearner(SinglePolicyLearner):
     """One stable-baselines3 model on the task's raw env; the config names the algorithm and its arguments."""
 
     name = "flat-dqn"
     families = ("flat",)
-    curve_columns = ("env_steps", "episodes", "success", "mean_return")
 
     def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
         super().__init__(task, config, seed)
@@ -99,29 +96,9 @@ class FlatLearner(Learner):
     def policy(self, env: gym.Env) -> FlatLearner:
         return self
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        return self.act(observation), None
-
     def _evaluate(self, callback: Callback | None) -> None:
         self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
-        score: Score = evaluate(self._evaluation_policy(), self.eval_env, self._eval_seeds)
-        point = {
-            "env_steps": self.env_steps,
-            "episodes": self.episodes,
-            "success": score.success_rate,
-            "mean_return": score.mean_return,
-        }
-        self._record(point, callback)
-
-    def metrics(self) -> dict[str, Any]:
-        last = self.curve[-1] if self.curve else {"success": None, "mean_return": None}
-        return {
-            "env_steps": self.env_steps,
-            "episodes": self.episodes,
-            "final_success": last["success"],
-            "final_return": last["mean_return"],
-            "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
-        }
+        self._record_score(evaluate(self._evaluation_policy(), self.eval_env, self._eval_seeds), callback)
 
     # -- saving ------------------------------------------------------------------------------
 
@@ -137,10 +114,8 @@ class FlatLearner(Learner):
             write_json(
                 folder / "learner.json",
                 {
-                    "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
-                    "curve": self.curve, "next_eval": self._next_eval, "buffer": scalars,
+                    **self._state(), "buffer": scalars,
                     "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
-                    "numpy_rng": global_rng_state(),
                     "eval_env_rng": jsonable(self.eval_env.unwrapped.np_random.bit_generator.state),
                 },
             )  # fmt: skip
@@ -148,10 +123,7 @@ class FlatLearner(Learner):
     @classmethod
     def load(cls, path: str | Path) -> FlatLearner:
         path = Path(path)
-        state = json.loads((path / "learner.json").read_text())
-        if state["learner"] != cls.name:
-            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
-        learner = cls(state["task"], state["config"], state["seed"])
+        learner, state = cls._restored(path)
         model = learner.model
         tensors = torch.load(path / "model.pt", weights_only=True)
         model.set_parameters(tensors["parameters"], exact_match=True, device="cpu")
@@ -161,8 +133,6 @@ class FlatLearner(Learner):
             set_buffer_state(model.replay_buffer, arrays, state["buffer"])
         for name, value in state["counters"].items():
             setattr(model, name, value)
-        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
-        learner.env_steps, learner.episodes = model.num_timesteps, model._episode_num
         # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
         model.env.seed(learner.seed * 1_000_003 + model.num_timesteps)
         learner.eval_env.unwrapped.np_random.bit_generator.state = state["eval_env_rng"]

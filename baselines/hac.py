@@ -30,7 +30,6 @@ values: ``configs/hac/stacking.toml``.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -45,9 +44,14 @@ from ot_bench.envs.stacking.env import SPEC
 from ot_bench.evaluation import evaluate
 from ot_bench.io import atomic_directory, write_json
 
-from .learner import Callback, Learner, global_rng_state, jsonable, set_global_rng_state
-
-BUFFER_FIELDS = ("observations", "next_observations", "actions", "rewards", "dones")
+from .learner import (
+    Callback,
+    SinglePolicyLearner,
+    buffer_state,
+    jsonable,
+    set_buffer_state,
+    set_global_rng_state,
+)
 
 
 def mlp(n_inputs: int, n_outputs: int, hidden: int) -> nn.Sequential:
@@ -122,12 +126,11 @@ class Level:
         }
 
 
-class HAC(Learner):
+class HAC(SinglePolicyLearner):
     """Hierarchical Actor-Critic on a stacking task (the module docstring has the method)."""
 
     name = "hac"
     families = ("hac",)
-    curve_columns = ("env_steps", "episodes", "success", "mean_return")
 
     def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
         super().__init__(task, config, seed)
@@ -184,14 +187,7 @@ class HAC(Learner):
                 level.update(c["gradient_steps"], c["batch_size"], c["gamma"], c["tau"])
             if self.env_steps >= self._next_eval:
                 self._next_eval += c["eval_every"]
-                score = evaluate(self.act, self.eval_env, self._eval_seeds)
-                point = {
-                    "env_steps": self.env_steps,
-                    "episodes": self.episodes,
-                    "success": score.success_rate,
-                    "mean_return": score.mean_return,
-                }
-                self._record(point, callback)
+                self._record_score(evaluate(self.act, self.eval_env, self._eval_seeds), callback)
         return self
 
     def _run(self, number: int, goal: np.ndarray, testing: bool, budget: int) -> None:
@@ -268,19 +264,6 @@ class HAC(Learner):
         self.eval_env = env
         return self
 
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
-        return self.act(observation), None
-
-    def metrics(self) -> dict[str, Any]:
-        last = self.curve[-1] if self.curve else {"success": None, "mean_return": None}
-        return {
-            "env_steps": self.env_steps,
-            "episodes": self.episodes,
-            "final_success": last["success"],
-            "final_return": last["mean_return"],
-            "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
-        }
-
     # -- saving ------------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> None:
@@ -293,35 +276,23 @@ class HAC(Learner):
             torch.save(tensors, folder / "networks.pt")
             memories = {}
             for i, level in enumerate(self.levels):
-                np.savez(folder / f"memory{i}.npz", **{name: getattr(level.memory, name) for name in BUFFER_FIELDS})
-                memories[i] = {"pos": level.memory.pos, "full": level.memory.full}
+                arrays, memories[i] = buffer_state(level.memory)
+                np.savez(folder / f"memory{i}.npz", **arrays)
             write_json(
                 folder / "learner.json",
-                {
-                    "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
-                    "curve": self.curve, "next_eval": self._next_eval, "env_steps": self.env_steps,
-                    "episodes": self.episodes, "memories": memories, "rng": jsonable(self.rng.bit_generator.state),
-                    "numpy_rng": global_rng_state(),
-                },
-            )  # fmt: skip
+                {**self._state(), "memories": memories, "rng": jsonable(self.rng.bit_generator.state)},
+            )
 
     @classmethod
     def load(cls, path: str | Path) -> HAC:
         path = Path(path)
-        state = json.loads((path / "learner.json").read_text())
-        if state["learner"] != cls.name:
-            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
-        learner = cls(state["task"], state["config"], state["seed"])
+        learner, state = cls._restored(path)
         tensors = torch.load(path / "networks.pt", weights_only=True)
         for i, level in enumerate(learner.levels):
             for name, net in level.networks().items():
                 net.load_state_dict(tensors[f"level{i}"][name])
             with np.load(path / f"memory{i}.npz", allow_pickle=False) as memory:
-                for name in BUFFER_FIELDS:
-                    getattr(level.memory, name)[:] = memory[name]
-            level.memory.pos, level.memory.full = state["memories"][str(i)]["pos"], state["memories"][str(i)]["full"]
-        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
-        learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
+                set_buffer_state(level.memory, memory, state["memories"][str(i)])
         learner.rng.bit_generator.state = state["rng"]
         set_global_rng_state(state["numpy_rng"])
         torch.set_rng_state(tensors["torch_rng"])

@@ -15,7 +15,6 @@ over all levels, as the seed's Table 6 does.
 from __future__ import annotations
 
 import fnmatch
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -33,7 +32,6 @@ from .learner import (
     Callback,
     Learner,
     buffer_state,
-    global_rng_state,
     jsonable,
     set_buffer_state,
     set_global_rng_state,
@@ -74,11 +72,14 @@ class HierarchicalLearner(Learner):
         self._envs: dict[str, OptionTemplateWrapper] = {}
 
     def node_config(self, node: Node) -> dict[str, Any]:
-        """The config with the ``[nodes."PATTERN"]`` tables that match ``node`` laid over it, in file order."""
-        config = dict(self.config)
+        """The settings for learning ``node``: the config file's, then the world's for the node (the seed's
+        tables, e.g. football's Table 10), then the ``[nodes."PATTERN"]`` tables that match it in file order,
+        then what the user set."""
+        config = {**self.config, **self.world.node_hyperparameters(node.task)}
         for pattern, values in self.config["nodes"].items():
             if fnmatch.fnmatchcase(node.task, pattern):
                 config.update(values)
+        config.update({key: value for key, value in self.overrides.items() if key != "nodes"})
         return config
 
     # -- learning ---------------------------------------------------------------------------
@@ -254,28 +255,15 @@ class HierarchicalLearner(Learner):
             envs = {key: jsonable(env.unwrapped.np_random.bit_generator.state) for key, env in self._envs.items()}
             write_json(
                 folder / "learner.json",
-                {
-                    "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
-                    "learned": self.learned, "env_steps": self.env_steps, "episodes": self.episodes,
-                    "next_eval": self._next_eval, "curve": self.curve, "agents": jsonable(agents), "envs": envs,
-                    "numpy_rng": global_rng_state(),
-                },
-            )  # fmt: skip
+                {**self._state(), "learned": self.learned, "agents": jsonable(agents), "envs": envs},
+            )
             torch.save({"torch_rng": torch.get_rng_state()}, folder / "torch_rng.pt")
 
     @classmethod
     def load(cls, path: str | Path) -> HierarchicalLearner:
         path = Path(path)
-        state = json.loads((path / "learner.json").read_text())
-        if state["learner"] != cls.name:
-            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
-        learner = cls(state["task"], state["config"], state["seed"])
-        learner.learned, learner.curve = state["learned"], state["curve"]
-        learner.env_steps, learner.episodes, learner._next_eval = (
-            state["env_steps"],
-            state["episodes"],
-            state["next_eval"],
-        )
+        learner, state = cls._restored(path)
+        learner.learned = state["learned"]
         for index, (level, node) in enumerate(learner.order):
             saved = state["agents"].get(node.task)
             if saved is None:

@@ -10,6 +10,7 @@ numpy arrays and tensors, and loading never unpickles objects.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ import numpy as np
 import torch
 
 from ot_bench.data import load_toml
-from ot_bench.evaluation import EVALUATION_SEEDS
+from ot_bench.evaluation import EVALUATION_SEEDS, Score
 from ot_bench.registry import resolve
 
 CONFIGS = Path(__file__).with_name("configs")
@@ -64,7 +65,8 @@ class Learner:
     def __init__(self, task: str, config: dict[str, Any] | None = None, seed: int = 0) -> None:
         self.task, self.seed = task, seed
         self.world, self.root = resolve(task)
-        self.config = merged(default_config(self.families, self.world.name, self.name), config or {}, self.name)
+        self.overrides = dict(config or {})  # what the user set: it wins over every default
+        self.config = merged(default_config(self.families, self.world.name, self.name), self.overrides, self.name)
         self.env_steps = self.episodes = 0
         self.curve: list[dict[str, Any]] = []
         self._eval_seeds = EVALUATION_SEEDS[: self.config["eval_episodes"]]
@@ -89,10 +91,68 @@ class Learner:
     def metrics(self) -> dict[str, Any]:
         raise NotImplementedError
 
+    def _state(self) -> dict[str, Any]:
+        """What every checkpoint's ``learner.json`` holds; subclasses add their own."""
+        return {
+            "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config, "curve": self.curve,
+            "next_eval": self._next_eval, "env_steps": self.env_steps, "episodes": self.episodes,
+            "numpy_rng": global_rng_state(),
+        }  # fmt: skip
+
+    @classmethod
+    def _restored(cls, path: Path) -> tuple[Any, dict[str, Any]]:
+        """A learner rebuilt from ``path/learner.json`` with the shared state restored, and that state.
+
+        The caller restores ``state["numpy_rng"]`` last, once building its parts cannot draw from it.
+        """
+        state = json.loads((path / "learner.json").read_text())
+        if state["learner"] != cls.name:
+            raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
+        learner = cls(state["task"], state["config"], state["seed"])
+        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
+        learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
+        return learner, state
+
     def _record(self, point: dict[str, Any], callback: Callback | None) -> None:
         self.curve.append(point)
         if callback is not None:
             callback(self, point)
+
+
+class SinglePolicyLearner(Learner):
+    """A learner whose curve is one policy's evaluation (no levels to compose): flat-dqn, hac.
+
+    Subclasses provide ``act(observation)``, the trained agent's action.
+    """
+
+    curve_columns = ("env_steps", "episodes", "success", "mean_return")
+
+    def act(self, observation: Any) -> Any:
+        raise NotImplementedError
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True):
+        """stable-baselines3's signature: the action for ``observation`` (and no recurrent state)."""
+        return self.act(observation), None
+
+    def _record_score(self, score: Score, callback: Callback | None) -> None:
+        point = {
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "success": score.success_rate,
+            "mean_return": score.mean_return,
+        }
+        self._record(point, callback)
+
+    def metrics(self) -> dict[str, Any]:
+        """Steps, episodes and the last evaluation's success and return."""
+        last = self.curve[-1] if self.curve else {"success": None, "mean_return": None}
+        return {
+            "env_steps": self.env_steps,
+            "episodes": self.episodes,
+            "final_success": last["success"],
+            "final_return": last["mean_return"],
+            "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
+        }
 
 
 def global_rng_state() -> list[Any]:

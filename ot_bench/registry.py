@@ -33,6 +33,8 @@ class World:
     # (root task, level) -> what of the task env's default observation that level sees, where it sees less
     # (football's level 1: the ownership one-hot out of simple115); learners compose levels on one env with it
     level_view: Callable[[str, int], Callable[[Any], Any] | None] = lambda task, level: None
+    # a hierarchy node's task -> the seed's hyperparameters for learning it, in the learners' names (football: Table 10)
+    node_hyperparameters: Callable[[str], dict[str, Any]] = lambda task: {}
 
 
 _WORLDS: dict[str, World] = {}

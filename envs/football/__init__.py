@@ -25,7 +25,7 @@ from .env import FootballParallelEnv, env, parallel_env, raw_env
 from .expert import FootballExpert
 from .observation import ownership_view
 from .team import FootballTeamEnv, task_name
-from .templates import HYPERPARAMETERS, hierarchy, template
+from .templates import HYPERPARAMETERS, hierarchy, node_hyperparameters, template
 
 __all__ = [
     "ACTIONS", "DIFFICULTIES", "HYPERPARAMETERS", "BuiltinAI", "FootballExpert", "FootballGame",
@@ -62,6 +62,7 @@ WORLD = World(
     expert=FootballExpert,
     level_env_kwargs=lambda task, level: {"observation_type": _level_observation(task, level)},
     level_view=lambda task, level: ownership_view if _level_observation(task, level) == "ownership" else None,
+    node_hyperparameters=node_hyperparameters,
 )
 
 for _task, _kwargs in _KWARGS.items():

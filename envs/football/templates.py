@@ -224,5 +224,18 @@ def node(task: str) -> Node | None:
     return None
 
 
+def node_hyperparameters(task: str) -> dict[str, float]:
+    """Table 10's values for learning ``task`` (level 1: a difficulty; level 2: an attack), in the learners' names."""
+    difficulty = _attack_task(task) or task
+    table = HYPERPARAMETERS["level2" if _attack_task(task) else "level1"]
+    memory = int(table["memory_size"][difficulty])
+    return {
+        "memory_size": memory,
+        "batch_size": round(HYPERPARAMETERS["batch_fraction"] * memory),
+        "learn_every": int(table["learn_every"][difficulty]),
+        "learning_rate": float(table["learning_rate"][difficulty]),
+    }
+
+
 def hierarchy(task: str) -> Hierarchy:
     return Hierarchy.build("football", task, node)

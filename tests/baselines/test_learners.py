@@ -141,3 +141,23 @@ def test_a_composed_option_that_cannot_start_idles_on_the_raw_env():
     obs, _ = raw.reset(seed=0)
     action = agent.act(obs)
     assert np.array_equal(action, raw.unwrapped.idle_action())
+
+
+def test_football_nodes_learn_with_table_10_unless_the_user_says_otherwise():
+    learner = make_learner("ours", "football/medium")
+    level1, level2 = (learner.node_config(node) for _, node in learner.order)
+    assert (level1["memory_size"], level1["batch_size"], level1["learn_every"]) == (6000, 2400, 3000)
+    assert (level2["memory_size"], level2["batch_size"], level2["learn_every"]) == (3000, 1200, 30000)
+    assert (level1["learning_rate"], level2["learning_rate"]) == (0.001, 0.01)
+    assert (level1["level_steps"], level2["level_steps"]) == (300_000, 1_800_000)
+    overridden = make_learner("ours", "football/medium", {"learning_rate": 0.5})
+    assert [overridden.node_config(node)["learning_rate"] for _, node in overridden.order] == [0.5, 0.5]
+
+
+def test_the_curve_records_training_success_and_promotion_follows_the_chosen_measure():
+    config = {"eval_every": 1_000, "eval_episodes": 3, "promote_on": "training", "promote_at": 0.0}
+    learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(50_000)
+    assert len(learner.learned) == 2 and all(0 <= point["train_success"] <= 1 for point in learner.curve)
+    assert learner.curve[-1]["composed_success"] != ""  # both levels promoted at once: the composed agent is scored
+    with pytest.raises(ValueError, match="unknown promote_on 'luck'; valid: evaluation, training"):
+        make_learner("ours", "craft/make-stick", {"promote_on": "luck"})
