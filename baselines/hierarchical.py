@@ -69,6 +69,7 @@ class HierarchicalLearner(Learner):
         self.order = [(number, node) for number, nodes in (levels if self.top_down else levels[::-1]) for node in nodes]
         self.agents: dict[str, SMDPDQN] = {}
         self.learned: list[str] = []
+        self.refining = 0  # the node that learns next once every node is learned (see learn)
         self._envs: dict[str, OptionTemplateWrapper] = {}
 
     def node_config(self, node: Node) -> dict[str, Any]:
@@ -85,14 +86,32 @@ class HierarchicalLearner(Learner):
     # -- learning ---------------------------------------------------------------------------
 
     def learn(self, budget: int, callback: Callback | None = None) -> HierarchicalLearner:
-        """Learn until every level is learned or ``budget`` environment steps are spent (over all levels)."""
+        """Learn until the composed agent is solved or ``budget`` environment steps are spent (over all levels).
+
+        The levels are learned in order; once all are, while the composed agent's
+        success is short of ``promote_at``, they keep learning in turn, one
+        evaluation interval each (the errors of levels that each pass compound).
+        """
         for index, (level, node) in enumerate(self.order):
             if node.task not in self.learned and self.env_steps < budget:
                 self._learn_node(index, level, node, budget, callback)
+        while len(self.learned) == len(self.order) and self.env_steps < budget and not self.solved:
+            index = self.refining
+            self.refining = (index + 1) % len(self.order)
+            self._learn_node(index, *self.order[index], budget, callback, refine=True)
         return self
 
-    def _learn_node(self, index: int, level: int, node: Node, budget: int, callback: Callback | None) -> None:
-        """Episodes on the node's SMDP until it is promoted, its ``level_steps`` are spent, or the budget is."""
+    @property
+    def solved(self) -> bool:
+        """The composed agent's last evaluation reached ``promote_at``."""
+        last = self.curve[-1]["composed_success"] if self.curve else ""
+        return last != "" and float(last) >= self.config["promote_at"]
+
+    def _learn_node(
+        self, index: int, level: int, node: Node, budget: int, callback: Callback | None, refine: bool = False
+    ) -> None:
+        """Episodes on the node's SMDP until it is promoted, its ``level_steps`` are spent, or the budget is;
+        with ``refine``, until the next evaluation."""
         env = self._node_env(level, node, "train")
         agent = self.agents.get(node.task) or self._new_agent(index, level, node, env)
         self.agents[node.task] = agent
@@ -117,7 +136,7 @@ class HierarchicalLearner(Learner):
             self.episodes += 1
             if self.env_steps >= self._next_eval or (level_steps and agent.steps >= level_steps):
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
-                if self._evaluate(level, node, callback):
+                if self._evaluate(level, node, callback) or refine:
                     return
 
     def _mask(self, env: OptionTemplateWrapper) -> np.ndarray | None:
@@ -255,7 +274,13 @@ class HierarchicalLearner(Learner):
             envs = {key: jsonable(env.unwrapped.np_random.bit_generator.state) for key, env in self._envs.items()}
             write_json(
                 folder / "learner.json",
-                {**self._state(), "learned": self.learned, "agents": jsonable(agents), "envs": envs},
+                {
+                    **self._state(),
+                    "learned": self.learned,
+                    "refining": self.refining,
+                    "agents": jsonable(agents),
+                    "envs": envs,
+                },
             )
             torch.save({"torch_rng": torch.get_rng_state()}, folder / "torch_rng.pt")
 
@@ -263,7 +288,7 @@ class HierarchicalLearner(Learner):
     def load(cls, path: str | Path) -> HierarchicalLearner:
         path = Path(path)
         learner, state = cls._restored(path)
-        learner.learned = state["learned"]
+        learner.learned, learner.refining = state["learned"], state["refining"]
         for index, (level, node) in enumerate(learner.order):
             saved = state["agents"].get(node.task)
             if saved is None:
@@ -301,5 +326,5 @@ class HierarchicalLearner(Learner):
             "levels": len(self.order),
             "final_success": final,
             "final_return": None if last["composed_return"] == "" else float(last["composed_return"]),
-            "solved": final is not None and final >= self.config["promote_at"],
+            "solved": self.solved,
         }

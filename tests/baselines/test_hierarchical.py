@@ -67,3 +67,14 @@ def test_loading_refuses_another_learners_checkpoint(tmp_path):
     make_learner("ours", "craft/get-wood", FAST).learn(1_000).save(tmp_path / "run")
     with pytest.raises(ValueError, match="holds a 'ours' learner"):
         LEARNERS["ovi"].load(tmp_path / "run")
+
+
+def test_once_every_level_is_learned_the_levels_keep_learning_in_turn_and_resume_exactly(tmp_path):
+    config = {**FAST, "level_steps": 1_000, "promote_at": 1.01}  # levels learn 1000 steps each; never solved
+    whole = make_learner("ours", "craft/make-stick", config, seed=2).learn(6_000)
+    tasks = [point["task"] for point in whole.curve]
+    assert whole.learned == ["make-stick", "get-wood"] and not whole.solved
+    assert {"make-stick", "get-wood"} <= set(tasks[tasks.index("get-wood") + 1 :])  # both refined afterwards
+    first = make_learner("ours", "craft/make-stick", config, seed=2).learn(4_000)
+    first.save(tmp_path / "checkpoint")
+    assert LEARNERS["ours"].load(tmp_path / "checkpoint").learn(6_000).curve == whole.curve
