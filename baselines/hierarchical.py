@@ -6,10 +6,14 @@ template transitions are discounted by ``gamma ** d``.  Bottom-up
 (option-value iteration): the lowest level first with primitive actions,
 then each higher level over the options already learned below it (composed
 by :func:`ot_bench.compose`), discounted by the exact ``gamma ** duration``.
-Either way a level is learned once its greedy success on the evaluation seeds
-reaches ``promote_at``; the final agent is the composition of every level's
-policy and acts with primitive actions only.  Episodes and steps are counted
-over all levels, as the seed's Table 6 does.
+Either way a level is learned once its success on the evaluation seeds (or
+over its last training episodes, ``promote_on``) reaches ``promote_at``, or
+after ``level_steps`` of its own where the world fixes them; the final agent
+is the composition of every level's policy and acts with primitive actions
+only, and while it falls short of ``promote_at`` the levels keep learning in
+turn.  Each level chooses only among the options whose precondition holds
+(``mask_unavailable``: the options framework's initiation sets).  Episodes and
+steps are counted over all levels, as the seed's Table 6 does.
 """
 
 from __future__ import annotations
@@ -134,7 +138,8 @@ class HierarchicalLearner(Learner):
                 observation = next_observation
             agent.end_episode(bool(info.get("is_success")))
             self.episodes += 1
-            if self.env_steps >= self._next_eval or (level_steps and agent.steps >= level_steps):
+            spent = level_steps and agent.steps >= level_steps and node.task not in self.learned
+            if self.env_steps >= self._next_eval or spent:
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
                 if self._evaluate(level, node, callback) or refine:
                     return

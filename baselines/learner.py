@@ -45,13 +45,18 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
 
 
 def merged(defaults: dict[str, Any], overrides: dict[str, Any], learner: str) -> dict[str, Any]:
-    """``defaults`` with ``overrides`` laid over them, tables merged key by key; unknown keys are refused."""
+    """``defaults`` with ``overrides`` laid over them, tables merged key by key; unknown top-level keys are refused."""
     unknown = sorted(set(overrides) - set(defaults))
     if unknown:
         raise ValueError(f"unknown settings {unknown} for {learner}; valid settings: {sorted(defaults)}")
-    config = dict(defaults)
+    return _deep_merge(defaults, overrides)
+
+
+def _deep_merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    config = dict(base)
     for key, value in overrides.items():
-        config[key] = {**defaults[key], **value} if isinstance(defaults[key], dict) else value
+        both_tables = isinstance(value, dict) and isinstance(base.get(key), dict)
+        config[key] = _deep_merge(base[key], value) if both_tables else value
     return config
 
 

@@ -2,7 +2,7 @@
 
     python bench/learners.py craft      [--seeds 5] [--budget 300000] [--jobs 2] [--out bench-runs]
     python bench/learners.py stacking   [--seeds 5] [--budget 500000]
-    python bench/learners.py football   [--seeds 3] [--budget 2100000]
+    python bench/learners.py football   [--seeds 3] [--budget 2100000] [--config ours=FILE ...]
 
 Each (task, learner, seed) is one run directory under ``--out`` (resumable:
 a finished run is read back, an interrupted one continues), run by
@@ -64,13 +64,15 @@ DEFAULT_BUDGETS = {"craft": 300_000, "stacking": 500_000, "football": 2_100_000}
 DEFAULT_SEEDS = {"craft": 5, "stacking": 5, "football": 3}
 
 
-def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path) -> Path:
+def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path, configs: dict[str, Path]) -> Path:
     run = out / f"{world}-{task}" / learner / f"seed{seed}"
     metrics = run / "metrics.json"
     if metrics.exists() and json.loads(metrics.read_text()).get("budget") == budget:
         return run
     command = [sys.executable, "-m", "ot_bench.cli", "train", f"{world}/{task}", "--learner", learner]
     command += ["--seed", str(seed), "--budget", str(budget), "--out", str(run)]
+    if learner in configs:
+        command += ["--config", str(configs[learner])]
     if (run / "config.json").exists():
         command.append("--resume")
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -122,7 +124,17 @@ def main() -> None:
     parser.add_argument("--learners", nargs="+", help="a subset of the world's learners")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)")
     parser.add_argument("--out", type=Path, default=Path("bench-runs"), help="where the run directories go")
+    parser.add_argument(
+        "--config", action="append", default=[], metavar="LEARNER=FILE",
+        help="hyperparameters overriding a learner's defaults (ot-bench train --config), repeatable",
+    )  # fmt: skip
     args = parser.parse_args()
+    configs = {}
+    for item in args.config:
+        learner, _, file = item.partition("=")
+        if not file or not Path(file).is_file():
+            parser.error(f"--config {item!r}: use LEARNER=FILE with an existing file")
+        configs[learner] = Path(file).resolve()
     tasks, learners, seed_figures = SUITES[args.world]
     tasks, learners = args.tasks or tasks, args.learners or learners
     seeds = range(args.seeds or DEFAULT_SEEDS[args.world])
@@ -135,12 +147,14 @@ def main() -> None:
     ]
     started = time.perf_counter()
     with ThreadPoolExecutor(args.jobs) as pool:  # threads waiting on `ot-bench train` processes
-        runs = list(pool.map(lambda cell: train(args.world, *cell, args.out), grid))
+        runs = list(pool.map(lambda cell: train(args.world, *cell, args.out, configs), grid))
     elapsed = time.perf_counter() - started
     by_cell: dict[tuple[str, str], list[dict]] = {}
     for (task, learner, _, _), run in zip(grid, runs, strict=True):
         by_cell.setdefault((task, learner), []).append(summary(run))
     print(f"{args.world}: {len(seeds)} seeds, budget {budget:,} steps for ours, x{args.beyond:g} for the others")
+    for learner, file in configs.items():
+        print(f"{learner} with --config {file}: {file.read_text().strip()}")
     print(f"threshold: success >= {THRESHOLD} (the composed agent's, for hierarchical learners)")
     header = (
         f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "

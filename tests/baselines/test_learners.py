@@ -152,6 +152,9 @@ def test_football_nodes_learn_with_table_10_unless_the_user_says_otherwise():
     assert (level1["level_steps"], level2["level_steps"]) == (300_000, 1_800_000)
     overridden = make_learner("ours", "football/medium", {"learning_rate": 0.5})
     assert [overridden.node_config(node)["learning_rate"] for _, node in overridden.order] == [0.5, 0.5]
+    shorter = make_learner("ours", "football/medium", {"nodes": {"*-attack": {"level_steps": 5}}})  # tables merge
+    attack = shorter.node_config(shorter.order[1][1])
+    assert attack["level_steps"] == 5 and attack["epsilon_decay"] == level2["epsilon_decay"] == 0.999
 
 
 def test_the_curve_records_training_success_and_promotion_follows_the_chosen_measure():

@@ -47,6 +47,7 @@ def test_resume_continues_to_the_uninterrupted_curve(tmp_path, config_file):
     ("argv", "expected"),
     [
         (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: ours, ovi, flat-dqn, hac, her"),
+        (["--learner", "hac"], "learner 'hac' does not apply to the craft world; it learns in: stacking"),
         (["--budget", "0"], "invalid budget '0'"),
         (["--resume"], "nothing to resume"),
         (["--config", "missing.toml"], "cannot read --config"),
