@@ -12,8 +12,11 @@ flat-dqn "on the same budget and at least 5x beyond it"; set ``--beyond 1``
 to give every learner the same budget).  Printed per task and learner: the
 episodes and steps at which the run first reached the threshold (median
 over the seeds that did, and how many did), the final success or goal
-difference, the wall-clock time and the learner's steps per second
-(environment plus learning), and the seed's figure for the same entry.
+difference (for hierarchical learners: of the composed agent, once every
+level is learned), the wall-clock time and the learner's steps per second
+(environment plus learning), the level seed 0 ended on with its success, and
+the seed's figure for the same entry.  ``--report`` only summarises the runs
+already finished in ``--out``.
 """
 
 from __future__ import annotations
@@ -89,7 +92,9 @@ def summary(run: Path) -> dict:
     metrics = json.loads((run / "metrics.json").read_text())
     column = "composed_success" if "composed_success" in rows[0] else "success"
     reached = next((row for row in rows if row[column] not in ("", None) and float(row[column]) >= THRESHOLD), None)
+    last = rows[-1]
     return {
+        "last_level": f"{last.get('task', '')} {float(last['success']):.2f}" if "task" in last else "",
         "reached_episodes": None if reached is None else int(reached["episodes"]),
         "reached_steps": None if reached is None else int(reached["env_steps"]),
         "final_success": metrics["final_success"],
@@ -124,6 +129,7 @@ def main() -> None:
     parser.add_argument("--learners", nargs="+", help="a subset of the world's learners")
     parser.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="runs at once (default: one per core)")
     parser.add_argument("--out", type=Path, default=Path("bench-runs"), help="where the run directories go")
+    parser.add_argument("--report", action="store_true", help="only summarise the finished runs already in --out")
     parser.add_argument(
         "--config", action="append", default=[], metavar="LEARNER=FILE",
         help="hyperparameters overriding a learner's defaults (ot-bench train --config), repeatable",
@@ -146,19 +152,24 @@ def main() -> None:
         for seed in seeds
     ]
     started = time.perf_counter()
-    with ThreadPoolExecutor(args.jobs) as pool:  # threads waiting on `ot-bench train` processes
-        runs = list(pool.map(lambda cell: train(args.world, *cell, args.out, configs), grid))
+    if args.report:
+        runs = [args.out / f"{args.world}-{task}" / learner / f"seed{seed}" for task, learner, seed, _ in grid]
+    else:
+        with ThreadPoolExecutor(args.jobs) as pool:  # threads waiting on `ot-bench train` processes
+            runs = list(pool.map(lambda cell: train(args.world, *cell, args.out, configs), grid))
     elapsed = time.perf_counter() - started
     by_cell: dict[tuple[str, str], list[dict]] = {}
     for (task, learner, _, _), run in zip(grid, runs, strict=True):
-        by_cell.setdefault((task, learner), []).append(summary(run))
+        if (run / "metrics.json").exists():
+            by_cell.setdefault((task, learner), []).append(summary(run))
     print(f"{args.world}: {len(seeds)} seeds, budget {budget:,} steps for ours, x{args.beyond:g} for the others")
     for learner, file in configs.items():
         print(f"{learner} with --config {file}: {file.read_text().strip()}")
     print(f"threshold: success >= {THRESHOLD} (the composed agent's, for hierarchical learners)")
     header = (
         f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "
-        f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  seed's figure"
+        f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  "
+        f"{'last level (seed 0)':<22} seed's figure"
     )
     print(header)
     for (task, learner), results in by_cell.items():
@@ -169,9 +180,11 @@ def main() -> None:
             f"{task:<12} {learner:<9} {reached:>3}/{len(results):<3} {episodes:>9} {steps:>10} "
             f"{_mean([r['final_success'] for r in results]):>15} {_mean([r['final_return'] for r in results]):>15} "
             f"{statistics.fmean(r['wall_clock_s'] for r in results):>7.0f} "
-            f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {seed_figures.get((task, learner), '')}"
+            f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {results[0]['last_level']:<22} "
+            f"{seed_figures.get((task, learner), '')}"
         )
-    print(f"wall clock for the whole comparison: {elapsed:.0f} s with {args.jobs} jobs")
+    if not args.report:
+        print(f"wall clock for the whole comparison: {elapsed:.0f} s with {args.jobs} jobs")
 
 
 if __name__ == "__main__":
