@@ -10,8 +10,8 @@ Either way a level is learned once its success on the evaluation seeds (or
 over its last training episodes, ``promote_on``) reaches ``promote_at``, or
 after ``level_steps`` of its own where the world fixes them; the final agent
 is the composition of every level's policy and acts with primitive actions
-only, and while it falls short of ``promote_at`` the levels keep learning in
-turn.  Each level chooses only among the options whose precondition holds
+only, and (``refine``) while it falls short of ``promote_at`` the levels keep
+learning in turn.  Each level chooses only among the options whose precondition holds
 (``mask_unavailable``: the options framework's initiation sets).  Episodes and
 steps are counted over all levels, as the seed's Table 6 does.
 """
@@ -92,14 +92,16 @@ class HierarchicalLearner(Learner):
     def learn(self, budget: int, callback: Callback | None = None) -> HierarchicalLearner:
         """Learn until the composed agent is solved or ``budget`` environment steps are spent (over all levels).
 
-        The levels are learned in order; once all are, while the composed agent's
-        success is short of ``promote_at``, they keep learning in turn, one
-        evaluation interval each (the errors of levels that each pass compound).
+        The levels are learned in order; once all are, with ``refine``, while the
+        composed agent's success is short of ``promote_at``, they keep learning in
+        turn, one evaluation interval each (the errors of levels that each pass
+        compound).
         """
         for index, (level, node) in enumerate(self.order):
             if node.task not in self.learned and self.env_steps < budget:
                 self._learn_node(index, level, node, budget, callback)
-        while len(self.learned) == len(self.order) and self.env_steps < budget and not self.solved:
+        refining = self.config["refine"] and len(self.learned) == len(self.order)
+        while refining and self.env_steps < budget and not self.solved:
             index = self.refining
             self.refining = (index + 1) % len(self.order)
             self._learn_node(index, *self.order[index], budget, callback, refine=True)
