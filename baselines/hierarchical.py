@@ -194,7 +194,7 @@ class HierarchicalLearner(Learner):
     def _composed(self, task: str, env: gym.Env, rng: np.random.Generator | None = None) -> Any:
         """The agent for ``task`` on ``env`` from the learned levels; with ``rng``, each level as evaluated."""
         policies = {t: self._policy(t, env.unwrapped, rng) for t in self.agents}
-        return compose(f"{self.world.name}/{task}", policies, env)
+        return compose(self.task, policies, env, node=task)
 
     def _policy(self, task: str, world: Any, rng: np.random.Generator | None = None) -> Callable[[Any], int]:
         """A node's policy on ``world``: greedy (with ``rng``: as evaluated, see :meth:`_evaluation_policy`),

@@ -98,29 +98,32 @@ class OptionTemplateWrapper(gym.Wrapper):
         return result.observation, result.reward, result.terminated, result.truncated, info
 
 
-def compose(task: str, policies: Mapping[str, Policy], env: gym.Env) -> LearnedOption:
+def compose(task: str, policies: Mapping[str, Policy], env: gym.Env, node: str | None = None) -> LearnedOption:
     """The agent for ``task`` built from learned level policies, each in the place of its template.
 
     ``policies`` maps each task of the hierarchy to a policy over that node's
     actions (its templates, then the primitives of ``env``).  Where a subtask
     has no policy its template stays, so a partly learned hierarchy composes
     too; with every task learned the agent acts with primitive actions only.
+    ``node``: the agent for that node of the task's hierarchy instead of its
+    root (a subtask that is no task of its own, such as a stacking placement).
     """
     world, root = resolve(task)
     hierarchy = world.hierarchy(root)
     uses_primitives = any(node.primitives for nodes in hierarchy.levels for node in nodes)
     primitives = primitive_options(env) if uses_primitives else []
-    if root not in policies:
-        raise ValueError(f"no policy for the root task {root!r}; policies given for {', '.join(policies) or 'nothing'}")
+    top = root if node is None else hierarchy.node(node).task
+    if top not in policies:
+        raise ValueError(f"no policy for the root task {top!r}; policies given for {', '.join(policies) or 'nothing'}")
 
     def build(name: str) -> Option:
         if name not in policies:
             return world.template(name)
-        node = hierarchy.node(name)
-        choices = [build(subtask) for subtask in node.subtasks] + (primitives if node.primitives else [])
+        spec = hierarchy.node(name)
+        choices = [build(subtask) for subtask in spec.subtasks] + (primitives if spec.primitives else [])
         return world.template(name).replace_with(policies[name], choices)
 
-    return build(root)
+    return build(top)
 
 
 class OptionPolicy:

@@ -164,3 +164,10 @@ def test_the_curve_records_training_success_and_promotion_follows_the_chosen_mea
     assert learner.curve[-1]["composed_success"] != ""  # both levels promoted at once: the composed agent is scored
     with pytest.raises(ValueError, match="unknown promote_on 'luck'; valid: evaluation, training"):
         make_learner("ours", "craft/make-stick", {"promote_on": "luck"})
+
+
+def test_bottom_up_composes_placements_that_are_no_tasks_of_their_own():
+    config = {"eval_every": 500, "eval_episodes": 1, "promote_at": 0.0}  # every level promoted at once
+    learner = make_learner("ovi", "stacking/stack-2", config, seed=0).learn(3_000)
+    assert learner.learned == ["stack-2-place-0", "stack-2-place-1", "stack-2"]
+    assert learner.curve[-1]["composed_success"] != ""
