@@ -52,7 +52,7 @@ PROMOTE_ON = ("evaluation", "training")
 
 
 class HierarchicalLearner(Learner):
-    """The shared machinery of ``ours`` and ``ovi``; subclasses set ``name`` and ``top_down``."""
+    """The shared machinery of ``ours``, ``ovi`` and ``her``; subclasses set ``name``, ``top_down``, ``hindsight``."""
 
     name = "hierarchical"
     families = ("hierarchical",)

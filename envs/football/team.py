@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ot_bench.validation import check_render_mode
+from ot_bench.validation import InvalidActionError, check_render_mode
 
 from .ai import DIFFICULTIES
 from .engine import ACTIONS, LEFT, RIGHT, Scenario
@@ -144,7 +144,12 @@ class FootballTeamEnv(gym.Env):
         return self._observe(), self._info()
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
-        actions = np.asarray(action) if self.control == "team" else np.asarray(action).reshape(1)
+        actions = np.asarray(action)
+        if self.control == "player":  # one id (or a one-element array) for the active player
+            if actions.size != 1:
+                valid = f"0..{len(ACTIONS) - 1}"
+                raise InvalidActionError(f"the active player takes one action id in {valid}, got {action!r}")
+            actions = actions.reshape(1)
         actions = self.match.check_actions(LEFT, actions, self._names)
         return self._play(actions)
 

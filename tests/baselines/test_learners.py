@@ -10,6 +10,7 @@ from ot_bench import OptionPolicy, compose
 from ot_bench.baselines import LEARNERS, make_learner
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 from ot_bench.envs.football.observation import ownership_view
+from ot_bench.validation import InvalidActionError
 
 # Tiny budgets: a few evaluations of a few episodes each.
 SMOKE = {
@@ -88,6 +89,15 @@ def test_flat_dqn_is_deterministic():
 def test_flat_dqn_plays_one_football_player():
     learner = make_learner("flat-dqn", "football/easy", SMOKE["flat-dqn", "football/easy"])
     assert learner.env.action_space == gym.spaces.Discrete(19)
+    env = gym.make("ot_bench/FootballTeam-Easy-v0", control="player")
+    env.reset(seed=0)
+    env.step(np.int64(5))
+    with pytest.raises(InvalidActionError, match=r"the active player takes one action id in 0\.\.18"):
+        env.step([1, 2])
+    with pytest.raises(InvalidActionError, match="is not a valid action id"):
+        env.step(19)
+    with pytest.raises(ValueError, match="unknown control 'coach'; use one of team, player"):
+        gym.make("ot_bench/FootballTeam-Easy-v0", control="coach")
 
 
 def test_hac_resume_gives_the_uninterrupted_curve_and_values_stay_bounded(tmp_path):
