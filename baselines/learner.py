@@ -99,9 +99,9 @@ class Learner:
     def _state(self) -> dict[str, Any]:
         """What every checkpoint's ``learner.json`` holds; subclasses add their own."""
         return {
-            "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config, "curve": self.curve,
-            "next_eval": self._next_eval, "env_steps": self.env_steps, "episodes": self.episodes,
-            "numpy_rng": global_rng_state(),
+            "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
+            "overrides": self.overrides, "curve": self.curve, "next_eval": self._next_eval,
+            "env_steps": self.env_steps, "episodes": self.episodes, "numpy_rng": global_rng_state(),
         }  # fmt: skip
 
     @classmethod
@@ -113,7 +113,9 @@ class Learner:
         state = json.loads((path / "learner.json").read_text())
         if state["learner"] != cls.name:
             raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
-        learner = cls(state["task"], state["config"], state["seed"])
+        # Rebuilt from what the user set (so per-node values still win over the file's), on the config it ran with.
+        learner = cls(state["task"], state["overrides"], state["seed"])
+        learner.config = state["config"]
         learner.curve, learner._next_eval = state["curve"], state["next_eval"]
         learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
         return learner, state

@@ -167,6 +167,15 @@ def test_football_nodes_learn_with_table_10_unless_the_user_says_otherwise():
     assert attack["level_steps"] == 5 and attack["epsilon_decay"] == level2["epsilon_decay"] == 0.999
 
 
+def test_a_loaded_learner_keeps_its_per_node_settings(tmp_path):
+    learner = make_learner("ours", "football/medium", {"eval_every": 10**9})
+    learner.save(tmp_path / "checkpoint")
+    loaded = LEARNERS["ours"].load(tmp_path / "checkpoint")
+    assert loaded.config == learner.config
+    for (_, node), (_, same) in zip(learner.order, loaded.order, strict=True):
+        assert loaded.node_config(same) == learner.node_config(node)
+
+
 def test_the_curve_records_training_success_and_promotion_follows_the_chosen_measure():
     config = {"eval_every": 1_000, "eval_episodes": 3, "promote_on": "training", "promote_at": 0.0}
     learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(50_000)
