@@ -83,7 +83,7 @@ class FlatLearner(SinglePolicyLearner):
 
     def _evaluation_policy(self) -> Any:
         """Greedy, or with ``eval_epsilon`` that often a random action, drawn from a generator fixed per point."""
-        epsilon, rng = self.config["eval_epsilon"], np.random.default_rng([self.seed, len(self.curve)])
+        epsilon, rng = self.config["eval_epsilon"], self._evaluation_rng()
         space = self.eval_env.action_space
 
         def policy(observation: Any) -> Any:

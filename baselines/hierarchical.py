@@ -75,6 +75,7 @@ class HierarchicalLearner(Learner):
         self.learned: list[str] = []
         self.refining = 0  # the node that learns next once every node is learned (see learn)
         self._envs: dict[str, OptionTemplateWrapper] = {}
+        self._root_env: gym.Env | None = None  # the raw env the composed agent is scored on, made once
 
     def node_config(self, node: Node) -> dict[str, Any]:
         """The settings for learning ``node``: the config file's, then the world's for the node (the seed's
@@ -215,10 +216,6 @@ class HierarchicalLearner(Learner):
         epsilon = self.config["eval_epsilon"]
         return lambda observation: agent.choose(observation, mask(), epsilon, rng)
 
-    def _evaluation_rng(self) -> np.random.Generator:
-        """Fixed per evaluation point (the run's seed and how many points came before): resumable, reproducible."""
-        return np.random.default_rng([self.seed, len(self.curve)])
-
     def _evaluate(self, level: int, node: Node, callback: Callback | None) -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent."""
         agent, env = self.agents[node.task], self._node_env(level, node, "eval")
@@ -245,7 +242,8 @@ class HierarchicalLearner(Learner):
         return finished
 
     def _composed_score(self) -> Score:
-        raw = self._make_env(self.hierarchy.root)
+        # Every episode is reset with an evaluation seed, so one env serves every evaluation.
+        raw = self._root_env = self._root_env or self._make_env(self.hierarchy.root)
         agent = OptionPolicy(self._composed(self.hierarchy.root, raw, self._evaluation_rng()), raw)
         return evaluate(agent.act, raw, self._eval_seeds)
 

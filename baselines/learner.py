@@ -120,6 +120,10 @@ class Learner:
         learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
         return learner, state
 
+    def _evaluation_rng(self) -> np.random.Generator:
+        """Fixed per evaluation point (the run's seed and how many points came before): resumable, reproducible."""
+        return np.random.default_rng([self.seed, len(self.curve)])
+
     def _record(self, point: dict[str, Any], callback: Callback | None) -> None:
         self.curve.append(point)
         if callback is not None:

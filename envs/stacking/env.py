@@ -179,9 +179,10 @@ class StackEnv(gym.Env):
     def _result(self) -> tuple[dict, float, bool, bool, dict]:
         observation = self._observe()
         info = {"is_success": self._success()}
-        reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
-        if self.place is not None and self.reward_type == "sparse":
+        if self.place is not None and self.reward_type == "sparse":  # a placement pays once the gripper lets go
             reward = float(info["is_success"])
+        else:
+            reward = float(self.compute_reward(observation["achieved_goal"], observation["desired_goal"], info))
         return observation, reward, False, self.world.steps >= self.max_steps, info
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
