@@ -5,6 +5,7 @@ Importing the package registers every environment id with Gymnasium
 """
 
 __version__ = "0.1.0"
+__url__ = "https://github.com/ot-bench/ot-bench"  # the project's home: records link the code they ran
 
 from . import envs
 from .options import ClosedLoopTemplate, InstantTemplate, LearnedOption, OptionTemplate

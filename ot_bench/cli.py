@@ -7,17 +7,21 @@ import json
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import load_env_creator
 
-from . import __version__
+from . import __version__, records
+from .agents import PROTOCOLS
 from .data import load_toml
-from .io import atomic_write
+from .io import atomic_write, write_json
 from .registry import UnknownNameError, World, make, resolve, worlds
+from .regression import TESTS
 from .runs import RunDirectory
+from .sweep import BACKENDS
 
 
 class UsageError(Exception):
@@ -47,6 +51,32 @@ def _positive(text: str) -> int:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"invalid budget {text!r}: use a positive number of environment steps")
     return value
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"invalid time {text!r}: use a positive number of seconds")
+    return value
+
+
+def _tolerance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"invalid tolerance {text!r}: use a non-negative number")
+    return value
+
+
+def _jobs(text: str) -> int:
+    if not text.isdigit() or int(text) == 0:
+        raise argparse.ArgumentTypeError(f"invalid --jobs {text!r}: use a positive number of processes")
+    return int(text)
 
 
 def _gif_path(text: str) -> Path:
@@ -87,6 +117,63 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", type=Path, help="run directory (default runs/WORLD-TASK/LEARNER/seedS)")
     train.add_argument("--config", type=Path, help="a TOML or JSON file of hyperparameters overriding the defaults")
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+
+    evaluate = commands.add_parser("evaluate", help="score your agent on a task's protocol and see where it ranks")
+    evaluate.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/get-gold")
+    evaluate.add_argument(
+        "--agent", required=True, metavar="MODULE:FACTORY",
+        help="a factory (taking env, seed, task as it likes) returning a policy (act/predict) or a learner (learn)",
+    )  # fmt: skip
+    evaluate.add_argument("--name", help="the method's name in the record and the tables (default: the factory's)")
+    evaluate.add_argument("--protocol", choices=PROTOCOLS, default="auto", help="policy, learning, or by the agent")
+    evaluate.add_argument("--seeds", type=_seed, nargs="+", help="run seeds (default: 0 for a policy, 0 1 2 to learn)")
+    evaluate.add_argument("--budget", type=_positive, help="learning: environment steps (default: the world's)")
+    evaluate.add_argument("--episode-timeout", type=_seconds, metavar="S", help="an episode past S seconds times out")
+    evaluate.add_argument("--out", type=Path, help="the record file (default runs/evaluate/WORLD-TASK/NAME.json)")
+    evaluate.add_argument("--resume", action="store_true", help="continue the record in --out")
+    evaluate.add_argument("--code-url", default="", help="where the agent's code lives, for the record")
+    evaluate.add_argument("--code-commit", default="", help="the agent code's commit, for the record")
+    evaluate.add_argument("--marl-eval", type=Path, metavar="FILE", help="also write the record as marl-eval JSON")
+    evaluate.add_argument("--runs", nargs="+", type=Path, default=[], help="more of your runs to rank beside it")
+
+    leaderboard = commands.add_parser("leaderboard", help="ranked tables of the entries and your runs")
+    leaderboard.add_argument("task", nargs="?", metavar="TASK", help="WORLD/TASK or WORLD (default: all with entries)")
+    leaderboard.add_argument(
+        "--runs", nargs="+", type=Path, default=[], metavar="PATH",
+        help="your records, run directories or folders of them, ranked beside the entries",
+    )  # fmt: skip
+    leaderboard.add_argument("--html", type=Path, metavar="DIR", help="also write the static page (tables, curves)")
+
+    submit = commands.add_parser("submit", help="validate runs and write their leaderboard entry files")
+    submit.add_argument("runs", nargs="+", type=Path, metavar="RUN", help="run directories, records or folders")
+    submit.add_argument(
+        "--to", type=Path, default=Path("leaderboard-entries"), metavar="DIR",
+        help="the entries folder (default ./leaderboard-entries; the project's shipped entries: leaderboard/entries)",
+    )  # fmt: skip
+    submit.add_argument("--method", help="the method's name in the entry (default: the learner's or agent's)")
+    submit.add_argument("--description", default="", help="one paragraph on the method")
+    submit.add_argument("--notes", default="", help="how the runs differ from the protocol or the source, and why")
+
+    regress = commands.add_parser("regress", help="compare new runs with reference runs: exit 1 on a regression")
+    regress.add_argument("new", nargs="+", metavar="NEW", help="the new runs: records, run directories or folders")
+    regress.add_argument(
+        "--against", nargs="+", required=True, metavar="REF",
+        help="the reference: records, run directories, folders, or TASK:METHOD of a leaderboard entry",
+    )  # fmt: skip
+    regress.add_argument("--test", choices=TESTS, default="bootstrap", help="bootstrap CI (default) or welch")
+    regress.add_argument("--tolerance", type=_tolerance, default=0.1, help="allowed drop, in the metric's units (0.1)")
+    regress.add_argument("--plot", type=Path, metavar="PNG", help="also plot both curves")
+
+    sweep = commands.add_parser("sweep", help="train a grid of tasks x learners x seeds into run directories")
+    sweep.add_argument("--tasks", nargs="+", required=True, metavar="TASK", help="WORLD/TASK ids, or WORLD for all")
+    sweep.add_argument("--learners", nargs="+", required=True, metavar="LEARNER", help="ours, ovi, flat-dqn, hac, her")
+    sweep.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2, 3, 4], help="run seeds (0 1 2 3 4)")
+    sweep.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps per run (1M)")
+    sweep.add_argument("--config", type=Path, help="hyperparameters overriding every learner's defaults")
+    sweep.add_argument("--out", type=Path, default=Path("runs"), help="where the run directories go (runs/)")
+    sweep.add_argument("--jobs", type=_jobs, help="runs at once here (default: one per core)")
+    sweep.add_argument("--backend", choices=BACKENDS, default="local", help="local processes, or a Ray cluster")
+    sweep.add_argument("--address", help="the Ray cluster's address (ray.init(address=...); default: a local Ray)")
     return parser
 
 
@@ -214,6 +301,157 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from .agents import Evaluation, build, load_factory, protocol_of
+
+    world, name = resolve(args.task)
+    factory = load_factory(args.agent)
+    method = args.name or args.agent.rpartition(":")[2]
+    kind = args.protocol
+    if kind == "auto":  # the agent's shape decides: one agent made to look at it
+        kind = protocol_of(build(factory, env=gym.make(world.env_id(name)), seed=0, task=args.task))
+    protocol = world.protocol if args.budget is None else replace(world.protocol, budget=args.budget)
+    seeds = args.seeds or ([0] if kind == "policy" else [0, 1, 2])
+    out = args.out or Path("runs") / "evaluate" / f"{world.name}-{name}" / f"{_safe(method)}.json"
+    budget = (
+        f", budget {protocol.budget:,} steps, evaluated every {protocol.eval_every:,}" if kind == "learning" else ""
+    )
+    print(
+        f"{method} on {args.task}: the {kind} protocol, {protocol.episodes} evaluation episodes{budget}, seeds {seeds}"
+    )
+    evaluation = Evaluation(
+        args.task, factory, method, out, protocol, kind, {"agent": args.agent},
+        code={"url": args.code_url, "commit": args.code_commit}, episode_timeout=args.episode_timeout,
+        resume=args.resume, progress=print,
+    )  # fmt: skip
+    record = evaluation.run(seeds)
+    print(f"record: {out}")
+    if args.marl_eval:
+        write_json(args.marl_eval, records.to_marl_eval([record]))
+        print(f"marl-eval JSON: {args.marl_eval}")
+    from .leaderboard import board
+
+    shipped, problems = board.entries(args.runs)
+    _report(problems)
+    yours = {**record, "source": board.YOURS}
+    print(board.format_table(board.table([*shipped, yours], args.task), world.protocol))
+    return 0
+
+
+def cmd_leaderboard(args: argparse.Namespace) -> int:
+    from .leaderboard import board
+
+    found, problems = board.entries(args.runs)
+    _report(problems)
+    if args.task is None:
+        tasks = sorted({r["task"] for r in found})
+    elif "/" in args.task:
+        tasks = [args.task]
+        resolve(args.task)
+    else:
+        world = next((w for w in worlds() if w.name == args.task), None)
+        if world is None:
+            raise UnknownNameError(f"unknown task or world {args.task!r}; valid: {', '.join(w.name for w in worlds())}"
+                                   " or a WORLD/TASK id (see `ot-bench list`)")  # fmt: skip
+        tasks = [f"{world.name}/{task}" for task in world.tasks]
+    for task in tasks:
+        world, name = resolve(task)
+        print(f"{task} ({world.env_id(name)}), ranked by final {world.protocol.metric_name}; "
+              "IQM over seeds [95% stratified bootstrap CI]")  # fmt: skip
+        print(board.format_table(board.table(found, task), world.protocol))
+        print()
+    if not tasks:
+        print("no entries yet: ot-bench submit RUN_DIR writes one")
+    if args.html:
+        from .leaderboard.html import write_site
+
+        print(f"wrote {write_site([r for r in found if r['task'] in tasks], args.html)}")
+    return 0
+
+
+def cmd_submit(args: argparse.Namespace) -> int:
+    from .leaderboard import board
+
+    found, problems = records.collect(args.runs)
+    if problems:
+        raise problems[0]  # a malformed run: rejected, nothing written
+    if not found:
+        raise ValueError(f"no runs in {' '.join(map(str, args.runs))}: give run directories or record files")
+    planned = []
+    for record in found:
+        record = {**record, "method": args.method or record["method"]}
+        record.update({k: v for k, v in (("description", args.description), ("notes", args.notes)) if v})
+        path = board.entry_path(record, args.to)
+        if path.exists():
+            entry = records.load(path)
+            if entry["protocol"]["kind"] != record["protocol"]["kind"] or entry["config"] != record["config"]:
+                raise ValueError(f"{path} holds {records.label(entry)} with another protocol or config; "
+                                 "pass --method to name this one apart")  # fmt: skip
+            record = records.merge([entry, record])[0]
+        planned.append((path, records.validate(record, path)))
+    for path, record in planned:  # every entry validated before the first is written
+        path.parent.mkdir(parents=True, exist_ok=True)
+        records.write(path, record)
+        print(f"wrote {path}: {records.label(record)}, seeds {[run['seed'] for run in record['runs']]}")
+    return 0
+
+
+def cmd_regress(args: argparse.Namespace) -> int:
+    from .regression import compare, one_record
+
+    new, reference = one_record(args.new, "NEW"), one_record(args.against, "--against")
+    report = compare(new, reference, test=args.test, tolerance=args.tolerance)
+    print(report.text())
+    if args.plot:
+        from .leaderboard.html import plot_task
+
+        sides = [
+            {**reference, "method": f"{reference['method']} (reference)"},
+            {**new, "method": f"{new['method']} (new)"},
+        ]
+        plot_task(sides, new["task"], args.plot)
+        print(f"plot: {args.plot}")
+    return 1 if report.regressed else 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import grid, sweep
+
+    tasks = [task for name in args.tasks for task in _tasks_named(name)]
+    cells, left_out = grid(tasks, args.learners, args.seeds, args.budget, args.out, args.config)
+    for reason in left_out:
+        print(f"left out: {reason}")
+    print(f"{len(cells)} runs into {args.out} ({args.backend}); finished ones are skipped, interrupted ones resume")
+
+    def show(result: object) -> None:
+        print(f"  {result.cell.name}: {result.status}" + (f": {result.message}" if result.message else ""), flush=True)
+
+    results = sweep(cells, jobs=args.jobs, backend=args.backend, address=args.address, on_result=show)
+    failed = [r for r in results if r.status == "failed"]
+    print(
+        f"{len(results) - len(failed)} of {len(results)} runs finished" + (f", {len(failed)} failed" if failed else "")
+    )
+    return 1 if failed else 0
+
+
+def _tasks_named(name: str) -> list[str]:
+    """``WORLD/TASK`` as itself, ``WORLD`` as every task of the world."""
+    world = next((w for w in worlds() if w.name == name), None)
+    if world is not None:
+        return [f"{world.name}/{task}" for task in world.tasks]
+    resolve(name)
+    return [name]
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in name)
+
+
+def _report(problems: list) -> None:
+    for problem in problems:
+        print(f"ot-bench: skipped {problem}", file=sys.stderr)
+
+
 def _read_config(path: Path) -> dict:
     try:
         return load_toml(path) if path.suffix == ".toml" else json.loads(path.read_text())
@@ -236,7 +474,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "list":
             cmd_list(args)
             return 0
-        return cmd_demo(args) if args.command == "demo" else cmd_train(args)
+        commands = {
+            "demo": cmd_demo, "train": cmd_train, "evaluate": cmd_evaluate, "leaderboard": cmd_leaderboard,
+            "submit": cmd_submit, "regress": cmd_regress, "sweep": cmd_sweep,
+        }  # fmt: skip
+        return commands[args.command](args)
     except UsageError as error:
         print(error, file=sys.stderr)
         return 2

@@ -1,15 +1,63 @@
-"""The evaluation protocol: a policy plays a fixed set of world seeds, greedily, and is scored."""
+"""The evaluation protocol: a policy plays a fixed set of world seeds and is scored.
+
+Every world fixes its protocol as data (the ``[evaluation]`` table of its data
+file, :class:`Protocol`): how many of :data:`EVALUATION_SEEDS` an evaluation
+plays, every how many environment steps a learner is evaluated, the learning
+budget, the success threshold and the headline metric.  :func:`evaluate` is the
+strict scorer the reference learners use; :func:`play` scores one episode of an
+untrusted agent, recording a crash or a timeout instead of raising.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import signal
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
+from .data import load_toml
+
 # World seeds no training run uses: training episodes are seeded from the run's seed, below 2**31.
 EVALUATION_SEEDS: tuple[int, ...] = tuple(range(2**31, 2**31 + 100))
+METRICS = ("success", "return")  # success rate, or mean return (football's: the goal difference)
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """A world's evaluation protocol (its data file's ``[evaluation]`` table)."""
+
+    episodes: int  # evaluation episodes, one per world seed: the first of EVALUATION_SEEDS
+    eval_every: int  # environment steps between evaluations of a learner
+    budget: int  # environment steps a learner is given
+    threshold: float  # the success rate at which a task counts as solved
+    metric: str = "success"  # what ranks the leaderboard: "success" or "return"
+    metric_name: str = "success rate"  # what the metric is called in tables
+
+    def __post_init__(self) -> None:
+        if self.metric not in METRICS:
+            raise ValueError(f"unknown evaluation metric {self.metric!r}; valid: {', '.join(METRICS)}")
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Protocol:
+        """The ``[evaluation]`` table of a world's data file."""
+        table = load_toml(path).get("evaluation")
+        if table is None:
+            raise ValueError(f"{path} has no [evaluation] table (the world's evaluation protocol)")
+        return cls(**table)
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        return EVALUATION_SEEDS[: self.episodes]
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -23,20 +71,89 @@ class Score:
         return asdict(self)
 
 
-def evaluate(policy: Callable[[Any], Any], env: gym.Env, seeds: Sequence[int] = EVALUATION_SEEDS) -> Score:
-    """Play one episode per seed with ``policy`` (observation -> action) and score them.
+def _episode(policy: Callable[[Any], Any], env: gym.Env, seed: int, tally: dict[str, Any]) -> None:
+    """One episode into ``tally`` (return so far and steps are there even when the episode is cut short).
 
     An episode succeeds when its last step's ``info["is_success"]`` is true;
     goal-conditioned worlds, which never terminate, stop at the first success.
     """
-    successes, returns, steps = 0, 0.0, 0
+    observation, info = env.reset(seed=seed)
+    terminated = truncated = False
+    while not (terminated or truncated or info.get("is_success")):
+        observation, reward, terminated, truncated, info = env.step(policy(observation))
+        tally["return"] += float(reward)
+        tally["steps"] = env.unwrapped.elapsed_steps
+    tally["success"] = bool(info.get("is_success"))
+
+
+def evaluate(policy: Callable[[Any], Any], env: gym.Env, seeds: Sequence[int] = EVALUATION_SEEDS) -> Score:
+    """Play one episode per seed with ``policy`` (observation -> action) and score them; errors propagate."""
+    tallies = []
     for seed in seeds:
-        observation, info = env.reset(seed=seed)
-        terminated = truncated = False
-        while not (terminated or truncated or info.get("is_success")):
-            observation, reward, terminated, truncated, info = env.step(policy(observation))
-            returns += float(reward)
-        successes += bool(info.get("is_success"))
-        steps += env.unwrapped.elapsed_steps
+        tally = {"return": 0.0, "steps": 0, "success": False}
+        _episode(policy, env, seed, tally)
+        tallies.append(tally)
     n = len(seeds)
-    return Score(n, successes / n, returns / n, steps / n)
+    return Score(
+        n,
+        sum(t["success"] for t in tallies) / n,
+        sum(t["return"] for t in tallies) / n,
+        sum(t["steps"] for t in tallies) / n,
+    )
+
+
+class EpisodeTimeout(Exception):
+    """An episode ran past its wall-clock limit."""
+
+
+@contextmanager
+def _time_limit(seconds: float | None) -> Iterator[None]:
+    """Raise :class:`EpisodeTimeout` in the block after ``seconds`` (SIGALRM: the main thread of a Unix process;
+    elsewhere the limit is checked only once the episode ends)."""
+    main_thread = threading.current_thread() is threading.main_thread()
+    usable = seconds is not None and hasattr(signal, "setitimer") and main_thread
+    if not usable:
+        yield
+        return
+
+    def expire(signum: int, frame: Any) -> None:
+        raise EpisodeTimeout(f"episode ran past its {seconds:g} s limit")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def play(policy: Callable[[Any], Any], env: gym.Env, seed: int, timeout: float | None = None) -> dict[str, Any]:
+    """One scored episode of an untrusted agent: ``status`` is ``ok``, ``crashed`` (the agent or the env raised
+    on its action: ``error`` says what) or ``timeout``; an episode that did not end is no success."""
+    tally: dict[str, Any] = {"seed": seed, "status": "ok", "success": False, "return": 0.0, "steps": 0}
+    started = time.perf_counter()
+    try:
+        with _time_limit(timeout):
+            _episode(policy, env, seed, tally)
+        if timeout is not None and time.perf_counter() - started > timeout:
+            raise EpisodeTimeout(f"episode ran past its {timeout:g} s limit")
+    except EpisodeTimeout as error:
+        tally.update(status="timeout", success=False, error=str(error))
+    except Exception as error:  # the agent's failure is a result, not the end of the evaluation
+        last = traceback.extract_tb(error.__traceback__)[-1]
+        where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})"
+        tally.update(status="crashed", success=False, error=f"{type(error).__name__}: {error}{where}")
+    return tally
+
+
+def summarize(episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Success rate, mean return and steps over ``play``'s episodes; failed episodes count as unsuccessful."""
+    n = len(episodes)
+    return {
+        "episodes": n,
+        "success": sum(e["success"] for e in episodes) / n,
+        "return": sum(e["return"] for e in episodes) / n,
+        "steps": sum(e["steps"] for e in episodes) / n,
+        "failed": sum(e["status"] != "ok" for e in episodes),
+    }

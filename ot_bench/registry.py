@@ -8,6 +8,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from .evaluation import Protocol
 from .hierarchy import Hierarchy
 from .options import OptionTemplate
 
@@ -28,6 +29,7 @@ class World:
     template: Callable[[str], OptionTemplate]  # task -> the template that stands in for it
     max_steps: Callable[[str], int]  # task -> episode step limit
     expert: Callable[[gym.Env], Any]  # env (raw, or an OptionTemplateWrapper over it) -> policy with act(obs)
+    protocol: Protocol  # how agents on its tasks are evaluated and ranked (its data file's [evaluation] table)
     # (root task, level) -> env arguments that level's learner sees by default (football's level 1 sees ownership)
     level_env_kwargs: Callable[[str, int], dict[str, Any]] = lambda task, level: {}
     # (root task, level) -> what of the task env's default observation that level sees, where it sees less

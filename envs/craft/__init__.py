@@ -10,9 +10,10 @@ for every task (``gymnasium.make_vec`` gives :class:`CraftVectorEnv`).
 
 import gymnasium as gym
 
+from ot_bench.evaluation import Protocol
 from ot_bench.registry import World, register_world
 
-from .engine import ACTION_NAMES, CraftWorld, Rules
+from .engine import ACTION_NAMES, RULES_FILE, CraftWorld, Rules
 from .env import RULES, CraftEnv
 from .expert import CraftExpert
 from .templates import hierarchy, template
@@ -35,6 +36,7 @@ WORLD = World(
     template=template,
     max_steps=lambda task: RULES.task(task).max_steps,
     expert=CraftExpert,
+    protocol=Protocol.from_file(RULES_FILE),
 )
 
 for _task in RULES.tasks:

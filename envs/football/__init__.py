@@ -17,10 +17,11 @@ the hierarchy's second level).
 import gymnasium as gym
 import pettingzoo
 
+from ot_bench.evaluation import Protocol
 from ot_bench.registry import World, register_world
 
 from .ai import DIFFICULTIES, BuiltinAI
-from .engine import ACTIONS, FootballGame, Scenario, scenario_names
+from .engine import ACTIONS, RULES, FootballGame, Scenario, scenario_names
 from .env import FootballParallelEnv, env, parallel_env, raw_env
 from .expert import FootballExpert
 from .observation import ownership_view
@@ -60,6 +61,7 @@ WORLD = World(
     template=template,
     max_steps=lambda task: Scenario.load("full_game").steps,
     expert=FootballExpert,
+    protocol=Protocol(**RULES["evaluation"]),
     level_env_kwargs=lambda task, level: {"observation_type": _level_observation(task, level)},
     level_view=lambda task, level: ownership_view if _level_observation(task, level) == "ownership" else None,
     node_hyperparameters=node_hyperparameters,

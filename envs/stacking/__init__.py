@@ -10,9 +10,10 @@ scene and its stepping), ``env.py`` (the goal-conditioned Gymnasium adapter),
 
 import gymnasium as gym
 
+from ot_bench.evaluation import Protocol
 from ot_bench.registry import World, register_world
 
-from .engine import MAX_BLOCKS, Spec, StackingWorld
+from .engine import MAX_BLOCKS, WORLD_FILE, Spec, StackingWorld
 from .env import SPEC, StackEnv, task_name
 from .expert import StackingExpert
 from .templates import HYPERPARAMETERS, hierarchy, template
@@ -42,6 +43,7 @@ WORLD = World(
     template=template,
     max_steps=lambda task: SPEC.max_steps(_KWARGS[task]["n_blocks"]),
     expert=StackingExpert,
+    protocol=Protocol.from_file(WORLD_FILE),
 )
 
 for _task, _kwargs in _KWARGS.items():

@@ -1,0 +1,133 @@
+"""The leaderboard: the shipped entries and the user's runs, ranked per task with rliable's statistics.
+
+Per method (one record): the runs (seeds), the budget, the steps and episodes
+to the task's threshold (median over the seeds that reached it, and how many
+did), the final metric (success rate; football: goal difference) and the area
+under the success curve, each as the interquartile mean over seeds with a 95%
+stratified bootstrap confidence interval.  Methods rank by the final metric's
+IQM, then by the area under the curve.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import statistics
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from ot_bench import records
+from ot_bench.evaluation import Protocol
+from ot_bench.registry import resolve
+from ot_bench.stats import stratified_bootstrap_ci
+
+ENTRIES = Path(__file__).with_name("entries")  # shipped with the package, one file per task and method
+SHIPPED, YOURS = "leaderboard", "yours"
+
+COLUMNS = (
+    "rank", "method", "source", "protocol", "seeds", "budget", "reached", "steps_to_threshold",
+    "episodes_to_threshold", "final", "final_low", "final_high", "auc", "auc_low", "auc_high",
+)  # fmt: skip
+
+
+def entries(paths: Iterable[str | os.PathLike] = ()) -> tuple[list[dict[str, Any]], list[records.RecordError]]:
+    """The shipped entries and the records under ``paths`` (the user's: record files, run directories or folders
+    of them), each with ``source`` set; and what was skipped, and why."""
+    shipped, problems = records.collect([ENTRIES]) if ENTRIES.is_dir() else ([], [])
+    yours, more = records.collect(paths)
+    tagged = [{**record, "source": SHIPPED} for record in shipped] + [{**r, "source": YOURS} for r in yours]
+    return tagged, problems + more
+
+
+def entry_path(record: dict[str, Any], folder: str | os.PathLike = ENTRIES) -> Path:
+    """Where an entry lives: ``FOLDER/WORLD/TASK/METHOD.json`` (one file per task and method)."""
+    world, task = record["task"].split("/")
+    safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in record["method"])
+    return Path(folder) / world / task / f"{safe}.json"
+
+
+def final_scores(record: dict[str, Any]) -> list[float]:
+    """Each run's final value of the task's metric; a run without one scores 0 success (it has no agent yet) or
+    is left out (no return measured)."""
+    metric = record["protocol"]["metric"]
+    values = [run["final"][metric] for run in record["runs"]]
+    return [float(v) for v in values if v is not None] if metric == "return" else [float(v or 0.0) for v in values]
+
+
+def _interval(values: Sequence[float]) -> tuple[float, float, float]:
+    return stratified_bootstrap_ci([values]) if values else (math.nan, math.nan, math.nan)
+
+
+def summary(record: dict[str, Any]) -> dict[str, Any]:
+    """A record's row of the table (numbers; :func:`format_table` writes them out)."""
+    runs = record["runs"]
+    reached = [run for run in runs if run["steps_to_threshold"] is not None]
+    final, final_low, final_high = _interval(final_scores(record))
+    aucs = [run["auc"] for run in runs if run["auc"] is not None]
+    auc, auc_low, auc_high = _interval(aucs)
+    incomplete = sum(run["status"] != "complete" for run in runs)
+    budgets = [run.get("budget") or record["protocol"]["budget"] for run in runs]
+    return {
+        "method": record["method"],
+        "source": record.get("source", YOURS),
+        "protocol": record["protocol"]["kind"],
+        "seeds": f"{len(runs)}" + (f" ({incomplete} unfinished)" if incomplete else ""),
+        "budget": max((b for b in budgets if b), default=None),
+        "reached": f"{len(reached)}/{len(runs)}" if record["protocol"]["kind"] == "learning" else "",
+        "steps_to_threshold": statistics.median(r["steps_to_threshold"] for r in reached) if reached else None,
+        "episodes_to_threshold": statistics.median(r["episodes_to_threshold"] for r in reached) if reached else None,
+        "final": final, "final_low": final_low, "final_high": final_high,
+        "auc": auc, "auc_low": auc_low, "auc_high": auc_high,
+    }  # fmt: skip
+
+
+def table(all_records: Iterable[dict[str, Any]], task: str) -> pd.DataFrame:
+    """The ranked table of ``task``: one row per record, best first (its ``record`` column holds the record)."""
+    resolve(task)  # an unknown task lists the valid ones
+    rows = [{**summary(record), "record": record} for record in all_records if record["task"] == task]
+    frame = pd.DataFrame(rows, columns=[*(c for c in COLUMNS if c != "rank"), "record"])
+    frame = frame.sort_values(["final", "auc"], ascending=False, na_position="last", kind="stable")
+    frame.insert(0, "rank", range(1, len(frame) + 1))
+    return frame.reset_index(drop=True)
+
+
+def missing(value: Any) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def format_count(value: Any) -> str:
+    return "-" if missing(value) else f"{value:,.0f}"
+
+
+def format_interval(value: float, low: float, high: float, digits: int = 2) -> str:
+    """``IQM [low, high]``, or ``-`` where nothing was measured."""
+    return "-" if missing(value) else f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def format_table(frame: pd.DataFrame, protocol: Protocol) -> str:
+    """The table as text: IQM [95% CI] cells, the user's rows marked."""
+    if frame.empty:
+        return "(no entries)"
+    cell, count = format_interval, format_count
+    shown = pd.DataFrame(
+        {
+            "rank": frame["rank"],
+            "method": [
+                m + (" <- yours" if s == YOURS else "") for m, s in zip(frame["method"], frame["source"], strict=True)
+            ],
+            "protocol": frame["protocol"],
+            "seeds": frame["seeds"],
+            "budget": frame["budget"].map(count),
+            f"reached {protocol.threshold:g}": frame["reached"],
+            "steps to threshold": frame["steps_to_threshold"].map(count),
+            "episodes to threshold": frame["episodes_to_threshold"].map(count),
+            f"final {protocol.metric_name} IQM [95% CI]": [
+                cell(*v) for v in zip(frame["final"], frame["final_low"], frame["final_high"], strict=True)
+            ],
+            "AUC IQM [95% CI]": [cell(*v) for v in zip(frame["auc"], frame["auc_low"], frame["auc_high"], strict=True)],
+        }
+    )
+    return shown.to_string(index=False)

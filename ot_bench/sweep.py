@@ -1,0 +1,142 @@
+"""Sweeps: a grid of (task, learner, seed) trained into run directories, here or on a Ray cluster.
+
+Each cell is one ``ot-bench train`` process with one thread (so a pool of N
+cells keeps N cores busy, no more) writing ``OUT/WORLD-TASK/LEARNER/seedS``.
+A cell whose run is finished at the asked budget is skipped; an interrupted
+one, or one finished at a smaller budget, resumes from its checkpoint.  With
+``backend="ray"`` the same cells run as Ray tasks (``pip install
+ot-bench[ray]``; ``ray.init(address=...)``): the workers need ot-bench
+installed and ``OUT`` on a file system they share.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from .registry import resolve
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One run of a sweep."""
+
+    task: str
+    learner: str
+    seed: int
+    budget: int
+    out: Path
+    config: Path | None = None  # hyperparameters overriding the learner's defaults (ot-bench train --config)
+
+    @property
+    def name(self) -> str:
+        return f"{self.task} {self.learner} seed {self.seed}"
+
+    def state(self) -> str:
+        """``done`` (finished at this budget or beyond), ``resume`` (a run to continue) or ``new``."""
+        metrics = self.out / "metrics.json"
+        if metrics.exists():
+            try:
+                finished = json.loads(metrics.read_text())
+                if finished["budget"] >= self.budget:
+                    return "done"
+            except (ValueError, KeyError, TypeError):
+                pass  # unreadable metrics: the checkpoint decides, as for an interrupted run
+        return "resume" if (self.out / "config.json").exists() else "new"
+
+    def command(self) -> list[str]:
+        command = [sys.executable, "-m", "ot_bench.cli", "train", self.task, "--learner", self.learner]
+        command += ["--seed", str(self.seed), "--budget", str(self.budget), "--out", str(self.out)]
+        if self.config is not None:
+            command += ["--config", str(self.config)]
+        return command + (["--resume"] if self.state() == "resume" else [])
+
+
+@dataclass(frozen=True)
+class Result:
+    cell: Cell
+    status: str  # "skipped" (already done), "trained", or "failed"
+    message: str = ""  # the last line of the run's output, or its error
+
+
+def grid(
+    tasks: Sequence[str], learners: Sequence[str], seeds: Sequence[int], budget: int, out: str | os.PathLike,
+    config: str | os.PathLike | None = None,
+) -> tuple[list[Cell], list[str]]:  # fmt: skip
+    """The cells of the sweep, and the (task, learner) pairs left out because the learner does not apply to the
+    task's world (each as a sentence); an unknown task or learner is a ValueError naming the valid ones."""
+    from .baselines import LEARNERS
+    from .baselines.learner import default_config
+
+    unknown = [name for name in learners if name not in LEARNERS]
+    if unknown:
+        raise ValueError(f"unknown learner {unknown[0]!r}; valid learners: {', '.join(LEARNERS)}")
+    cells, left_out = [], []
+    for task in tasks:
+        world, name = resolve(task)
+        for learner in learners:
+            try:
+                default_config(LEARNERS[learner].families, world.name, learner)
+            except ValueError as reason:
+                left_out.append(f"{task} {learner}: {reason}")
+                continue
+            for seed in seeds:
+                folder = Path(out) / f"{world.name}-{name}" / learner / f"seed{seed}"
+                cells.append(Cell(task, learner, seed, budget, folder, Path(config).resolve() if config else None))
+    return cells, left_out
+
+
+def run_cell(cell: Cell) -> Result:
+    """Train one cell in its own process (one thread), unless it is done."""
+    if cell.state() == "done":
+        return Result(cell, "skipped", "finished already")
+    environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "TQDM_DISABLE": "1"}
+    finished = subprocess.run(cell.command(), env=environment, capture_output=True, text=True)
+    lines = (finished.stdout if finished.returncode == 0 else finished.stderr).strip().splitlines()
+    return Result(cell, "trained" if finished.returncode == 0 else "failed", lines[-1] if lines else "")
+
+
+def sweep(
+    cells: Sequence[Cell], jobs: int | None = None, backend: str = "local", address: str | None = None,
+    on_result: Callable[[Result], None] = lambda result: None,
+) -> list[Result]:  # fmt: skip
+    """Run ``cells``: ``jobs`` at once here (default one per core), or as Ray tasks of one CPU each."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
+    if backend == "ray":
+        return _ray_sweep(cells, address, on_result)
+    results = []
+    with ThreadPoolExecutor(jobs or os.cpu_count() or 1) as pool:  # threads, each waiting on its train process
+        for result in pool.map(run_cell, cells):
+            on_result(result)
+            results.append(result)
+    return results
+
+
+def _ray_sweep(cells: Sequence[Cell], address: str | None, on_result: Callable[[Result], None]) -> list[Result]:
+    try:
+        import ray
+    except ImportError:
+        raise ValueError("--backend ray needs Ray: pip install 'ot-bench[ray]'") from None
+    ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    remote = ray.remote(num_cpus=1)(run_cell)
+    pending = {remote.remote(cell): cell for cell in cells}
+    results = []
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1)
+        cell = pending.pop(ready[0])
+        try:
+            result = ray.get(ready[0])
+        except ray.exceptions.RayError as error:  # a lost worker fails its cell, not the sweep
+            result = Result(cell, "failed", f"ray: {type(error).__name__}: {error}")
+        on_result(result)
+        results.append(result)
+    return sorted(results, key=lambda result: cells.index(result.cell))

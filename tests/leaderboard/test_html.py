@@ -1,0 +1,214 @@
+"""The static leaderboard site: one ranked table and one plot per task, in the table's order, every record's
+text escaped."""
+
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+
+from ot_bench import records
+from ot_bench.leaderboard import board
+from ot_bench.leaderboard import html as site
+from ot_bench.registry import resolve
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def learner(task, method, curves, source=board.YOURS, budget=10_000, **fields):
+    """A learning record: one run per curve, each a list of (env_steps, success)."""
+    record = records.new(task, method, resolve(task)[0].protocol, "learning", {"lr": 0.001}, **fields)
+    record["protocol"]["budget"] = budget
+    record["runs"] = [
+        records.finish_run(
+            {
+                "seed": seed,
+                "status": "complete",
+                "budget": budget,
+                "curve": [
+                    {"env_steps": steps, "episodes": steps // 100, "success": success, "return": success}
+                    for steps, success in curve
+                ],
+                "final": {
+                    "success": curve[-1][1] if curve else 0.0,
+                    "return": curve[-1][1] if curve else None,
+                    "env_steps": budget,
+                    "episodes": budget // 100,
+                },
+                "commit": "abc123",
+                "hardware": {"cpus": 2},
+                "runtime_s": 12.5,
+                "date": "2026-01-01T00:00:00+00:00",
+            },
+            record["protocol"],
+        )
+        for seed, curve in enumerate(curves)
+    ]
+    return {**records.validate(record), "source": source}
+
+
+def policy(task, method, successes, source=board.SHIPPED):
+    record = records.new(task, method, resolve(task)[0].protocol, "policy", {"agent": method})
+    record["runs"] = [
+        records.finish_run(
+            {
+                "seed": seed,
+                "status": "complete",
+                "curve": [],
+                "final": {"success": success, "return": success, "env_steps": None, "episodes": None},
+                "commit": "",
+                "hardware": {},
+                "runtime_s": None,
+                "date": "2026-01-01T00:00:00+00:00",
+            },
+            record["protocol"],
+        )
+        for seed, success in enumerate(successes)
+    ]
+    return {**records.validate(record), "source": source}
+
+
+def board_records():
+    return [
+        learner("craft/get-gold", "slow", [[(2_000, 0.1), (8_000, 0.5)], [(4_000, 0.3)], [(6_000, 0.4)]]),
+        learner("craft/get-gold", "fast", [[(1_000, 0.5), (3_000, 1.0)], [(2_000, 0.9)]], source=board.SHIPPED),
+        learner("craft/get-gold", "never-composed", [[], []]),  # a hierarchical learner that never had an agent
+        policy("craft/get-gold", "expert", [1.0, 1.0, 0.97]),
+        policy("craft/get-gold", "random", [0.0, 0.03]),
+        learner("stacking/stack-3", "ours", [[(5_000, 0.2)]], budget=20_000),
+    ]
+
+
+class Page(HTMLParser):
+    """Per ranking table, the text of its rows' method cells; and the summaries of the details blocks."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self.summaries, self.images, self.links = [], [], [], []
+        self._in_ranking = self._in_body = self._in_summary = False
+        self._cell = None
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "table" and attrs.get("class") == "ranking":
+            self._in_ranking = True
+            self.tables.append([])
+        elif tag == "tbody" and self._in_ranking:
+            self._in_body = True
+        elif tag == "tr" and self._in_body:
+            self._cell = -1
+            self.tables[-1].append(["", attrs.get("class")])
+        elif tag == "td" and self._cell is not None:
+            self._cell += 1
+        elif tag == "summary":
+            self._in_summary = True
+            self.summaries.append("")
+        elif tag == "img":
+            self.images.append(attrs["src"])
+        elif tag == "a":
+            self.links.append(attrs["href"])
+
+    def handle_endtag(self, tag):
+        if tag == "table":
+            self._in_ranking = self._in_body = False
+        elif tag == "tr":
+            self._cell = None
+        elif tag == "summary":
+            self._in_summary = False
+
+    def handle_data(self, data):
+        if self._cell == 1 and not self.tables[-1][-1][0]:
+            self.tables[-1][-1][0] = data
+        if self._in_summary:
+            self.summaries[-1] += data
+
+
+def parse(index: Path) -> tuple[str, Page]:
+    text = index.read_text()
+    page = Page()
+    page.feed(text)
+    return text, page
+
+
+def test_the_site_has_one_ranked_table_and_one_plot_per_task(tmp_path):
+    index = site.write_site(board_records(), tmp_path / "site")
+    assert index == tmp_path / "site" / "index.html"
+    text, page = parse(index)
+    assert len(page.tables) == 2
+    assert text.index("craft/get-gold") < text.index("stacking/stack-3")
+    assert "ot_bench/Craft-GetGold-v0" in text
+    assert page.images == ["plots/craft-get-gold.png", "plots/stacking-stack-3.png"]
+    for image in page.images:
+        assert (index.parent / image).read_bytes().startswith(PNG)
+    assert sorted(p.name for p in (index.parent / "plots").iterdir()) == ["craft-get-gold.png", "stacking-stack-3.png"]
+    # the user's rows are marked, the shipped ones are not
+    marks = {method: mark for method, mark in page.tables[0]}
+    assert marks["slow"] == "yours"
+    assert marks["fast"] is None
+    assert "<script" not in text
+
+
+def test_the_html_ranks_as_the_board_does_and_details_follow_the_ranking(tmp_path):
+    all_records = board_records()
+    _, page = parse(site.write_site(all_records, tmp_path))
+    for rows, task in zip(page.tables, ("craft/get-gold", "stacking/stack-3"), strict=True):
+        assert [method for method, _ in rows] == list(board.table(all_records, task)["method"])
+    expected = [m for task in ("craft/get-gold", "stacking/stack-3") for m in board.table(all_records, task)["method"]]
+    assert [summary.split(" ")[1] for summary in page.summaries] == expected
+    assert [summary.split(" ")[0] for summary in page.summaries] == ["#1", "#2", "#3", "#4", "#5", "#1"]
+
+
+def test_a_hostile_record_is_shown_as_text(tmp_path):
+    hostile = learner(
+        "craft/get-gold",
+        "<script>alert(1)</script>",
+        [[(1_000, 0.5)]],
+        code={"url": "javascript:alert(1)", "commit": '"><img src=x onerror=alert(2)>'},
+        description="<iframe src=//evil></iframe>",
+        notes="</details><script>alert(3)</script>",
+    )
+    hostile["config"] = {"</pre><script>alert(4)</script>": "x"}
+    hostile["runs"][0]["hardware"] = {"<b>cpu</b>": "<script>alert(5)</script>"}
+    maths = learner("craft/get-gold", r"$\notacommand{$_", [[(1_000, 0.2)]])  # matplotlib's mathtext fails on it
+    code = {"url": "https://example.org/x?a=1&b=2", "commit": ""}
+    fine = learner("craft/get-gold", "linked", [[(1_000, 0.1)]], code=code)
+    text, page = parse(site.write_site([hostile, maths, fine], tmp_path))
+    assert "<script" not in text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text
+    assert 'href="javascript:' not in text
+    assert "javascript:alert(1)" in text  # as text
+    assert "<img src=x" not in text
+    assert "<iframe" not in text
+    assert "</details><script>" not in text
+    assert "https://example.org/x?a=1&b=2" in page.links
+    assert all(link.startswith(("#", "https://")) for link in page.links)
+    assert (tmp_path / "plots" / "craft-get-gold.png").read_bytes().startswith(PNG)
+
+
+def test_policy_records_alone_or_with_learners_are_plotted(tmp_path):
+    only_policies = [policy("stacking/stack-3", "expert", [1.0, 0.95]), policy("stacking/stack-3", "random", [0.0])]
+    index = site.write_site(only_policies + board_records()[:1], tmp_path)
+    _, page = parse(index)
+    assert [method for method, _ in page.tables[1]] == ["expert", "random"]
+    assert (tmp_path / "plots" / "stacking-stack-3.png").read_bytes().startswith(PNG)
+
+
+def test_no_records_write_a_page_that_says_so(tmp_path):
+    text, page = parse(site.write_site([], tmp_path / "empty"))
+    assert "No records." in text
+    assert page.tables == [] and page.images == []
+
+
+def test_the_same_records_give_the_same_files(tmp_path, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1767225600")
+    first = site.write_site(board_records(), tmp_path / "a")
+    second = site.write_site(board_records(), tmp_path / "b")
+    assert "generated 2026-01-01 00:00 UTC" in first.read_text()
+    for name in ("index.html", "plots/craft-get-gold.png", "plots/stacking-stack-3.png"):
+        assert (first.parent / name).read_bytes() == (second.parent / name).read_bytes()
+
+
+def test_a_run_is_a_step_function_of_its_evaluations():
+    grid = np.array([0, 999, 1_000, 2_500, 3_000, 9_000])
+    runs = [{"curve": [{"env_steps": 1_000, "success": 0.5}, {"env_steps": 3_000, "success": 0.8}]}, {"curve": []}]
+    curves = site._step_curves(runs, grid)
+    assert curves.tolist() == [[0, 0, 0.5, 0.5, 0.8, 0.8], [0, 0, 0, 0, 0, 0]]
