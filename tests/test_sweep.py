@@ -1,0 +1,95 @@
+"""`ot-bench sweep`: a grid of run directories, finished runs skipped, interrupted or shorter ones resumed."""
+
+import json
+
+import pytest
+
+from ot_bench.cli import main
+from ot_bench.sweep import Cell, grid, run_cell, sweep
+
+FAST = {"eval_every": 1_000, "eval_episodes": 5, "learn_every": 50, "memory_size": 2_000}
+
+
+@pytest.fixture
+def config(tmp_path):
+    path = tmp_path / "fast.json"
+    path.write_text(json.dumps(FAST))
+    return path
+
+
+def test_the_grid_leaves_out_learners_that_do_not_apply_and_names_its_folders(tmp_path):
+    cells, left_out = grid(["craft/get-wood", "stacking/stack-1"], ["ours", "hac"], [0, 1], 1000, tmp_path)
+    assert [(c.task, c.learner, c.seed) for c in cells] == [
+        ("craft/get-wood", "ours", 0), ("craft/get-wood", "ours", 1),
+        ("stacking/stack-1", "ours", 0), ("stacking/stack-1", "ours", 1),
+        ("stacking/stack-1", "hac", 0), ("stacking/stack-1", "hac", 1),
+    ]  # fmt: skip
+    assert cells[1].out == tmp_path / "craft-get-wood" / "ours" / "seed1"
+    assert left_out == ["craft/get-wood hac: learner 'hac' does not apply to the craft world; it learns in: stacking"]
+    with pytest.raises(ValueError, match="unknown learner 'sarsa'; valid learners: ours"):
+        grid(["craft/get-wood"], ["sarsa"], [0], 1000, tmp_path)
+    with pytest.raises(ValueError, match="unknown task 'craft/nope'"):
+        grid(["craft/nope"], ["ours"], [0], 1000, tmp_path)
+
+
+def test_a_finished_run_is_skipped_and_a_larger_budget_resumes_it(tmp_path, config):
+    cell = Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "run", config)
+    assert cell.state() == "new" and "--resume" not in cell.command()
+    assert run_cell(cell).status == "trained"
+    assert cell.state() == "done" and run_cell(cell).status == "skipped"
+    longer = Cell("craft/get-wood", "ours", 0, 2000, tmp_path / "run", config)
+    assert longer.state() == "resume" and "--resume" in longer.command()
+    assert run_cell(longer).status == "trained"
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["env_steps"] >= 2000
+
+
+def test_an_interrupted_run_resumes(tmp_path, config):
+    cell = Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "run", config)
+    run_cell(cell)
+    (tmp_path / "run" / "metrics.json").unlink()  # as if killed before the end
+    assert cell.state() == "resume" and run_cell(cell).status == "trained"
+
+
+def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, config):
+    broken = tmp_path / "broken.json"
+    broken.write_text(json.dumps({"no_such_setting": 1}))
+    cells = [
+        Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "bad", broken),
+        Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "good", config),
+    ]
+    results = sweep(cells, jobs=2)
+    assert [r.status for r in results] == ["failed", "trained"]
+    assert "unknown settings ['no_such_setting']" in results[0].message
+
+
+def test_the_sweep_command_runs_the_grid_and_says_what_it_left_out(tmp_path, config, capsys):
+    argv = ["sweep", "--tasks", "craft/get-wood", "--learners", "ours", "hac", "--seeds", "0", "1"]
+    argv += ["--budget", "1000", "--config", str(config), "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "left out: craft/get-wood hac" in out and "2 of 2 runs finished" in out
+    assert main(argv) == 0 and out.count(": skipped") == 0 and capsys.readouterr().out.count(": skipped") == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        (["--tasks", "craft/nope", "--learners", "ours"], "unknown task 'craft/nope'"),
+        (["--tasks", "craft/get-wood", "--learners", "sarsa"], "unknown learner 'sarsa'"),
+        (["--tasks", "craft/get-wood", "--learners", "ours", "--backend", "slurm"], "invalid choice: 'slurm'"),
+        (["--tasks", "craft/get-wood", "--learners", "ours", "--jobs", "0"], "invalid --jobs '0'"),
+        (["--learners", "ours"], "the following arguments are required: --tasks"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(capsys, argv, expected):
+    assert main(["sweep", *argv]) == 2
+    err = capsys.readouterr().err
+    assert expected in err and len(err.strip().splitlines()) == 1
+
+
+def test_the_ray_backend_runs_the_same_grid(tmp_path, config):
+    pytest.importorskip("ray")  # pip install "ot-bench[ray]"
+    cells, _ = grid(["craft/get-wood"], ["ours"], [0, 1], 1000, tmp_path, config)
+    results = sweep(cells, backend="ray")
+    assert [(r.cell.seed, r.status) for r in results] == [(0, "trained"), (1, "trained")]
+    assert [r.status for r in sweep(cells, backend="ray")] == ["skipped", "skipped"]
