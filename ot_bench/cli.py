@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -33,50 +33,26 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: error: {message}")
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = -1
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"invalid seed {text!r}: use a non-negative integer")
-    return value
+def _number(convert: type, accept: Callable[[float], bool], what: str, allowed: str) -> Callable[[str], float]:
+    """An argparse type: ``convert(text)`` where ``accept`` holds, else an error naming ``what`` and ``allowed``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = convert(text)
+        except ValueError:
+            value = None
+        if value is None or not accept(value):  # NaN accepts nothing
+            raise argparse.ArgumentTypeError(f"invalid {what} {text!r}: use {allowed}")
+        return value
+
+    return parse
 
 
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"invalid budget {text!r}: use a positive number of environment steps")
-    return value
-
-
-def _seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = 0.0
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"invalid time {text!r}: use a positive number of seconds")
-    return value
-
-
-def _tolerance(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = -1.0
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"invalid tolerance {text!r}: use a non-negative number")
-    return value
-
-
-def _jobs(text: str) -> int:
-    if not text.isdigit() or int(text) == 0:
-        raise argparse.ArgumentTypeError(f"invalid --jobs {text!r}: use a positive number of processes")
-    return int(text)
+_seed = _number(int, lambda v: v >= 0, "seed", "a non-negative integer")
+_positive = _number(int, lambda v: v > 0, "budget", "a positive number of environment steps")
+_seconds = _number(float, lambda v: v > 0, "time", "a positive number of seconds")
+_tolerance = _number(float, lambda v: v >= 0, "tolerance", "a non-negative number")
+_jobs = _number(int, lambda v: v > 0, "--jobs", "a positive number of processes")
 
 
 def _gif_path(text: str) -> Path:
@@ -302,14 +278,16 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from .agents import Evaluation, build, load_factory, protocol_of
+    from .agents import AgentError, Evaluation, build, load_factory, protocol_of
 
     world, name = resolve(args.task)
     factory = load_factory(args.agent)
     method = args.name or args.agent.rpartition(":")[2]
-    kind = args.protocol
-    if kind == "auto":  # the agent's shape decides: one agent made to look at it
-        kind = protocol_of(build(factory, env=gym.make(world.env_id(name)), seed=0, task=args.task))
+    try:  # one agent made to see its shape: the protocol it can take
+        agent = build(factory, env=gym.make(world.env_id(name)), seed=0, task=args.task)
+    except Exception as error:  # the user's factory failing is bad input, said in one line
+        raise AgentError(f"--agent {args.agent!r}: the factory raised {type(error).__name__}: {error}") from None
+    kind = protocol_of(agent, args.protocol)
     protocol = world.protocol if args.budget is None else replace(world.protocol, budget=args.budget)
     seeds = args.seeds or ([0] if kind == "policy" else [0, 1, 2])
     out = args.out or Path("runs") / "evaluate" / f"{world.name}-{name}" / f"{_safe(method)}.json"
@@ -382,12 +360,16 @@ def cmd_submit(args: argparse.Namespace) -> int:
         record = {**record, "method": args.method or record["method"]}
         record.update({k: v for k, v in (("description", args.description), ("notes", args.notes)) if v})
         path = board.entry_path(record, args.to)
+        if any(path == planned_path for planned_path, _ in planned):
+            raise ValueError(f"the runs hold {records.label(record)} with two configs, both for {path}; "
+                             "submit them apart, each with its own --method")  # fmt: skip
         if path.exists():
             entry = records.load(path)
             if entry["protocol"]["kind"] != record["protocol"]["kind"] or entry["config"] != record["config"]:
                 raise ValueError(f"{path} holds {records.label(entry)} with another protocol or config; "
                                  "pass --method to name this one apart")  # fmt: skip
             record = records.merge([entry, record])[0]
+            record.update({k: v for k, v in (("description", args.description), ("notes", args.notes)) if v})
         planned.append((path, records.validate(record, path)))
     for path, record in planned:  # every entry validated before the first is written
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -443,6 +425,15 @@ def _tasks_named(name: str) -> list[str]:
     return [name]
 
 
+def _unrecognized(parser: argparse.ArgumentParser, command: str, unknown: list[str]) -> str:
+    """What argparse says of unknown arguments, with the options the command does take."""
+    subcommands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    options = sorted({o for a in subcommands.choices[command]._actions for o in a.option_strings if o.startswith("--")})
+    return (
+        f"ot-bench {command}: error: unrecognized arguments: {' '.join(unknown)}; valid options: {', '.join(options)}"
+    )
+
+
 def _safe(name: str) -> str:
     return "".join(c if c.isalnum() or c in "-_." else "-" for c in name)
 
@@ -470,7 +461,9 @@ def _save_gif(frames: list[np.ndarray], path: Path, fps: int) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, unknown = parser.parse_known_args(argv)
+        if unknown:
+            raise UsageError(_unrecognized(parser, args.command, unknown))
         if args.command == "list":
             cmd_list(args)
             return 0

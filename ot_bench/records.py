@@ -49,8 +49,10 @@ def validate(record: Any, source: str | os.PathLike = "record") -> dict[str, Any
     validator = jsonschema.Draft202012Validator(schema())
     error = jsonschema.exceptions.best_match(validator.iter_errors(record))
     if error is not None:
-        field = "/".join(str(part) for part in error.absolute_path) or "(the record)"
-        raise RecordError(source, field, error.message)
+        path = [str(part) for part in error.absolute_path]
+        if error.validator == "required":  # name the missing field itself
+            path += [next(f for f in error.validator_value if f not in error.instance)]
+        raise RecordError(source, "/".join(path) or "(the record)", error.message)
     try:
         world, task = resolve(record["task"])
     except UnknownNameError as unknown:
@@ -152,12 +154,11 @@ def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
     from .runs import RunDirectory
 
     run_dir = RunDirectory(Path(path))
-    config = _read_json(run_dir.path / "config.json")
-    for field in ("task", "learner", "seed", "hyperparameters", "git_commit", "hardware", "started"):
-        if field not in config:
-            raise RecordError(run_dir.path / "config.json", field, "missing")
+    config = _read_json(run_dir.path / "config.json", CONFIG_FIELDS)
+    settings = config["hyperparameters"]
+    _require(settings, ("eval_episodes", "eval_every"), run_dir.path / "config.json", "hyperparameters/")
     metrics_file = run_dir.path / "metrics.json"
-    metrics = _read_json(metrics_file) if metrics_file.exists() else None
+    metrics = _read_json(metrics_file, METRICS_FIELDS) if metrics_file.exists() else None
     try:
         world, name = resolve(config["task"])
     except UnknownNameError as error:
@@ -166,7 +167,6 @@ def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
         rows = run_dir.curve()
     except (OSError, ValueError) as error:
         raise RecordError(run_dir.path / "curve.csv", "(file)", f"cannot read it: {error}") from None
-    settings = config["hyperparameters"]
     protocol = Protocol(
         **{**world.protocol.to_dict(), "episodes": settings["eval_episodes"], "eval_every": settings["eval_every"]}
     )
@@ -183,8 +183,8 @@ def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
     record["protocol"].update(budget=budget, eval_epsilon=settings.get("eval_epsilon", 0.0))
     try:
         curve, levels = _curves(rows, world, name)
-    except (KeyError, ValueError) as error:
-        raise RecordError(run_dir.path / "curve.csv", "rows", f"malformed: {error}") from None
+    except (KeyError, TypeError, ValueError) as error:  # a row cut short reads as None fields
+        raise RecordError(run_dir.path / "curve.csv", "rows", f"malformed (truncated?): {error!r}") from None
     last = curve[-1] if curve else {"success": 0.0, "return": None}
     run = {
         "seed": config["seed"],
@@ -251,15 +251,27 @@ def _curves(rows: list[dict[str, str]], world: World, task: str) -> tuple[list[d
     return curve, levels
 
 
-def _read_json(path: Path) -> dict[str, Any]:
+CONFIG_FIELDS = ("task", "learner", "seed", "hyperparameters", "git_commit", "hardware", "started")
+METRICS_FIELDS = ("budget", "env_steps", "episodes")
+
+
+def _require(data: Any, fields: Sequence[str], path: Path, prefix: str = "") -> None:
+    if not isinstance(data, dict):
+        raise RecordError(path, prefix.rstrip("/") or "(file)", "not a JSON object")
+    for field in fields:
+        if field not in data:
+            raise RecordError(path, prefix + field, "missing")
+
+
+def _read_json(path: Path, fields: Sequence[str] = ()) -> dict[str, Any]:
+    """``path``'s JSON object, which must have ``fields``."""
     try:
         data = json.loads(path.read_text())
     except OSError as error:
         raise RecordError(path, "(file)", f"cannot read it: {error.strerror or error}") from None
     except ValueError as error:
         raise RecordError(path, "(file)", f"not valid JSON (truncated or corrupt?): {error}") from None
-    if not isinstance(data, dict):
-        raise RecordError(path, "(file)", "not a JSON object")
+    _require(data, fields, path)
     return data
 
 
