@@ -191,16 +191,20 @@ class Evaluation:
             if previous is not None and previous["status"] != "incomplete":
                 self.say(f"seed {seed}: already in {self.out}, skipped")
                 continue
-            if self.kind == "policy":
-                self._policy_run(seed, previous)
-            else:
-                self._learning_run(seed)
+            envs = [gym.make(self.env_id) for _ in range(1 if self.kind == "policy" else 2)]
+            try:
+                if self.kind == "policy":
+                    self._policy_run(seed, previous, *envs)
+                else:
+                    self._learning_run(seed, *envs)
+            finally:
+                for env in envs:
+                    env.close()
         return self.record
 
     # -- the two protocols --------------------------------------------------------------------
 
-    def _policy_run(self, seed: int, previous: dict[str, Any] | None) -> None:
-        env = gym.make(self.env_id)
+    def _policy_run(self, seed: int, previous: dict[str, Any] | None, env: gym.Env) -> None:
         started = time.perf_counter()
         run = previous or self._new_run(seed, budget=None)
         spent = run["runtime_s"] or 0.0
@@ -217,12 +221,10 @@ class Evaluation:
         run["status"] = "complete"
         self._save(run)
         self.say(self._summary(run))
-        env.close()
 
-    def _learning_run(self, seed: int) -> None:
+    def _learning_run(self, seed: int, train_env: gym.Env, evaluation_env: gym.Env) -> None:
         budget = self.protocol.budget
-        env = BudgetEnv(gym.make(self.env_id), budget)
-        evaluation_env = gym.make(self.env_id)
+        env = BudgetEnv(train_env, budget)
         run = self._new_run(seed, budget)
         started = time.perf_counter()
         next_evaluation = self.protocol.eval_every
