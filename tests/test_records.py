@@ -164,8 +164,6 @@ def truncated_metrics(run):
     return run / "metrics.json", "(file)"
 
 
-
-
 @pytest.mark.parametrize(
     "corrupt",
     [
