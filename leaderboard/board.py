@@ -49,6 +49,34 @@ def entry_path(record: dict[str, Any], folder: str | os.PathLike = ENTRIES) -> P
     return Path(folder) / world / task / f"{safe}.json"
 
 
+def submit(
+    found: Iterable[dict[str, Any]], folder: str | os.PathLike, method: str | None = None, description: str = "",
+    notes: str = "",
+) -> list[tuple[Path, dict[str, Any]]]:  # fmt: skip
+    """Write ``found`` records as entries under ``folder``, each merged with the entry already there (seeds of a
+    later submission replace the same seeds); ``method``, ``description`` and ``notes`` replace the records'
+    own where given.  Every entry is validated before the first is written: a refusal writes nothing."""
+    texts = {key: text for key, text in (("description", description), ("notes", notes)) if text}
+    planned: list[tuple[Path, dict[str, Any]]] = []
+    for record in found:
+        record = {**record, "method": method or record["method"], **texts}
+        path = entry_path(record, folder)
+        if any(path == planned_path for planned_path, _ in planned):
+            raise ValueError(f"the runs hold {records.label(record)} with two configs, both for {path}; "
+                             "submit them apart, each with its own --method")  # fmt: skip
+        if path.exists():
+            entry = records.load(path)
+            if entry["protocol"]["kind"] != record["protocol"]["kind"] or entry["config"] != record["config"]:
+                raise ValueError(f"{path} holds {records.label(entry)} with another protocol or config; "
+                                 "pass --method to name this one apart")  # fmt: skip
+            record = {**records.merge([entry, record])[0], **texts}
+        planned.append((path, records.validate(record, path)))
+    for path, record in planned:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        records.write(path, record)
+    return planned
+
+
 def final_scores(record: dict[str, Any]) -> list[float]:
     """Each run's final value of the task's metric; a run without one scores 0 success (it has no agent yet) or
     is left out (no return measured)."""

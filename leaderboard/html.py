@@ -327,3 +327,41 @@ def _plot(task: str, ranked: Sequence[dict[str, Any]], file: Any) -> None:
     axes.legend(loc="best", fontsize="small")
     figure.tight_layout()
     figure.savefig(file, format="png", metadata={"Software": None})
+
+
+def plot_levels(found: Sequence[dict[str, Any]], task: str, path: str | Path) -> None:
+    """One panel per node of ``task``'s hierarchy: each hierarchical learner's success over its last 100
+    training episodes at that node (the seed's "average reward"), along the episodes of the whole run, IQM over
+    seeds with a 95% bootstrap band; written to ``path`` as a PNG."""
+    world, name = resolve(task)
+    nodes = [(number, node.task) for number, level in enumerate(world.hierarchy(name).levels, 1) for node in level]
+    learners = [record for record in found if any(run.get("levels") for run in record["runs"])]
+    figure = Figure(figsize=(3.6 * len(nodes), 3.4), dpi=100)
+    panels = figure.subplots(1, len(nodes), squeeze=False)[0]
+    for panel, (number, node) in zip(panels, nodes, strict=True):
+        for index, record in enumerate(learners):
+            runs = [
+                {"curve": [
+                    {"env_steps": p["episodes"], "success": p["train_success"] or 0.0}
+                    for p in run.get("levels", []) if p["task"] == node
+                ]}
+                for run in record["runs"]
+            ]  # fmt: skip
+            end = max((run["curve"][-1]["env_steps"] for run in runs if run["curve"]), default=0)
+            if not end:
+                continue
+            grid = np.linspace(0, end, GRID_POINTS)
+            centre, low, high = stats.stratified_bootstrap_ci([_step_curves(runs, grid)])
+            colour = f"C{index % 10}"
+            panel.plot(grid, centre, color=colour, drawstyle="steps-post", label=record["method"].replace("$", r"\$"))
+            panel.fill_between(grid, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
+        panel.set_title(f"level {number}: {node}", fontsize="small")
+        panel.set_xlabel("episodes (whole run)")
+        panel.set_ylim(-0.02, 1.02)
+        panel.grid(alpha=0.3)
+    panels[0].set_ylabel("training success (last 100)")
+    panels[0].legend(loc="best", fontsize="small")
+    figure.suptitle(task)
+    figure.tight_layout()
+    with atomic_write(path, "wb") as f:
+        figure.savefig(f, format="png", metadata={"Software": None})

@@ -150,6 +150,22 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--jobs", type=_jobs, help="runs at once here (default: one per core)")
     sweep.add_argument("--backend", choices=BACKENDS, default="local", help="local processes, or a Ray cluster")
     sweep.add_argument("--address", help="the Ray cluster's address (ray.init(address=...); default: a local Ray)")
+
+    reproduce = commands.add_parser("reproduce", help="the seed paper's comparisons: train, submit, the results page")
+    reproduce.add_argument("world", metavar="WORLD", help="craft, stacking, football or all")
+    reproduce.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="run directories (runs/reproduce)")
+    reproduce.add_argument(
+        "--to", type=Path, default=Path("leaderboard/entries"), metavar="DIR",
+        help="the entries folder (default leaderboard/entries: the shipped entries, run from a source checkout)",
+    )  # fmt: skip
+    reproduce.add_argument(
+        "--page", type=Path, default=Path("leaderboard"), metavar="DIR",
+        help="where the results page (RESULTS.md) and its plots go (default leaderboard/)",
+    )  # fmt: skip
+    reproduce.add_argument("--no-train", action="store_true", help="only submit finished runs and write the page")
+    reproduce.add_argument("--jobs", type=_jobs, help="runs at once here (default: one per core)")
+    reproduce.add_argument("--backend", choices=BACKENDS, default="local", help="local processes, or a Ray cluster")
+    reproduce.add_argument("--address", help="the Ray cluster's address")
     return parser
 
 
@@ -355,25 +371,8 @@ def cmd_submit(args: argparse.Namespace) -> int:
         raise problems[0]  # a malformed run: rejected, nothing written
     if not found:
         raise ValueError(f"no runs in {' '.join(map(str, args.runs))}: give run directories or record files")
-    planned = []
-    for record in found:
-        record = {**record, "method": args.method or record["method"]}
-        record.update({k: v for k, v in (("description", args.description), ("notes", args.notes)) if v})
-        path = board.entry_path(record, args.to)
-        if any(path == planned_path for planned_path, _ in planned):
-            raise ValueError(f"the runs hold {records.label(record)} with two configs, both for {path}; "
-                             "submit them apart, each with its own --method")  # fmt: skip
-        if path.exists():
-            entry = records.load(path)
-            if entry["protocol"]["kind"] != record["protocol"]["kind"] or entry["config"] != record["config"]:
-                raise ValueError(f"{path} holds {records.label(entry)} with another protocol or config; "
-                                 "pass --method to name this one apart")  # fmt: skip
-            record = records.merge([entry, record])[0]
-            record.update({k: v for k, v in (("description", args.description), ("notes", args.notes)) if v})
-        planned.append((path, records.validate(record, path)))
-    for path, record in planned:  # every entry validated before the first is written
-        path.parent.mkdir(parents=True, exist_ok=True)
-        records.write(path, record)
+    written = board.submit(found, args.to, method=args.method, description=args.description, notes=args.notes)
+    for path, record in written:
         print(f"wrote {path}: {records.label(record)}, seeds {[run['seed'] for run in record['runs']]}")
     return 0
 
@@ -405,15 +404,41 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"left out: {reason}")
     print(f"{len(cells)} runs into {args.out} ({args.backend}); finished ones are skipped, interrupted ones resume")
 
-    def show(result: object) -> None:
-        print(f"  {result.cell.name}: {result.status}" + (f": {result.message}" if result.message else ""), flush=True)
-
-    results = sweep(cells, jobs=args.jobs, backend=args.backend, address=args.address, on_result=show)
+    results = sweep(cells, jobs=args.jobs, backend=args.backend, address=args.address, on_result=_show_result)
     failed = [r for r in results if r.status == "failed"]
     print(
         f"{len(results) - len(failed)} of {len(results)} runs finished" + (f", {len(failed)} failed" if failed else "")
     )
     return 1 if failed else 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .leaderboard import reproduce
+
+    suites = reproduce.suites()
+    if args.world not in (*suites, "all"):
+        raise UnknownNameError(f"unknown world {args.world!r}; valid: {', '.join(suites)}, all")
+    failed = 0
+    for world in suites if args.world == "all" else (args.world,):
+        suite = suites[world]
+        if not args.no_train:
+            print(f"{world}: {', '.join(suite.learners)} on {', '.join(suite.tasks)}, {suite.seeds} seeds, "
+                  f"{suite.budget:,} steps each, into {args.out}")  # fmt: skip
+            results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result)
+            failed += sum(r.status == "failed" for r in results)
+        written, waiting = reproduce.submit(suite, args.out, args.to)
+        for path in written:
+            print(f"wrote {path}")
+        for reason in waiting:
+            print(f"not submitted yet: {reason}")
+    found, problems = records.collect([args.to]) if args.to.exists() else ([], [])
+    _report(problems)
+    print(f"wrote {reproduce.results_page(found, args.page)}")
+    return 1 if failed else 0
+
+
+def _show_result(result: object) -> None:
+    print(f"  {result.cell.name}: {result.status}" + (f": {result.message}" if result.message else ""), flush=True)
 
 
 def _tasks_named(name: str) -> list[str]:
@@ -469,7 +494,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         commands = {
             "demo": cmd_demo, "train": cmd_train, "evaluate": cmd_evaluate, "leaderboard": cmd_leaderboard,
-            "submit": cmd_submit, "regress": cmd_regress, "sweep": cmd_sweep,
+            "submit": cmd_submit, "regress": cmd_regress, "sweep": cmd_sweep, "reproduce": cmd_reproduce,
         }  # fmt: skip
         return commands[args.command](args)
     except UsageError as error:

@@ -212,3 +212,18 @@ def test_a_run_is_a_step_function_of_its_evaluations():
     runs = [{"curve": [{"env_steps": 1_000, "success": 0.5}, {"env_steps": 3_000, "success": 0.8}]}, {"curve": []}]
     curves = site._step_curves(runs, grid)
     assert curves.tolist() == [[0, 0, 0.5, 0.5, 0.8, 0.8], [0, 0, 0, 0, 0, 0]]
+
+
+def test_level_curves_have_one_panel_per_node_and_skip_learners_without_levels(tmp_path):
+    with_levels = learner("craft/make-stick", "ours", [[(1_000, 0.5), (2_000, 0.9)]] * 2)
+    for run in with_levels["runs"]:
+        run["levels"] = [
+            {"env_steps": 1_000, "episodes": 10, "level": 1, "task": "make-stick", "success": 0.5},
+            {"env_steps": 2_000, "episodes": 30, "level": 2, "task": "get-wood", "success": 0.9},
+        ]
+        run["levels"][0]["train_success"], run["levels"][1]["train_success"] = 0.4, None
+    records.validate({key: value for key, value in with_levels.items() if key != "source"})
+    flat = learner("craft/make-stick", "flat-dqn", [[(1_000, 0.2)]])
+    path = tmp_path / "levels.png"
+    site.plot_levels([with_levels, flat], "craft/make-stick", path)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

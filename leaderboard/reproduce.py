@@ -1,0 +1,160 @@
+"""``ot-bench reproduce WORLD``: the seed paper's comparisons as sweeps, their leaderboard entries, the results page.
+
+The comparisons and the seed's figures are data (``reproduce.toml``).  A
+reproduction trains the suite's grid (tasks x learners x seeds) with
+:mod:`ot_bench.sweep` (finished runs are skipped, interrupted ones resume), then
+submits every (task, learner) whose runs are all finished as an entry whose
+notes say where the budget was cut, then regenerates the results page from the
+entries: for each of the seed's tables its figure beside ours, and the
+per-level curves of the hierarchical learners (the seed's Figures 4, 6, 7).
+"""
+
+from __future__ import annotations
+
+import datetime
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ot_bench import records
+from ot_bench.data import load_toml
+from ot_bench.io import atomic_write
+from ot_bench.registry import resolve
+from ot_bench.sweep import Result, grid, sweep
+
+from . import board
+
+SUITES_FILE = Path(__file__).with_name("reproduce.toml")
+
+
+@dataclass(frozen=True)
+class Suite:
+    """One world's comparison: ``learners`` on ``tasks``, ``seeds`` runs each of ``budget`` steps."""
+
+    world: str
+    tasks: tuple[str, ...]
+    learners: tuple[str, ...]
+    seeds: int
+    budget: int
+    cut: str  # where and why the budget is below the seed's
+
+    @property
+    def task_ids(self) -> list[str]:
+        return [f"{self.world}/{task}" for task in self.tasks]
+
+
+def suites() -> dict[str, Suite]:
+    """Each world's comparison (the data file's tables other than ``figures``)."""
+    data = load_toml(SUITES_FILE)
+    return {
+        world: Suite(world, tuple(table["tasks"]), tuple(table["learners"]), table["seeds"], table["budget"],
+                     " ".join(table["cut"].split()))  # the data file wraps its lines
+        for world, table in data.items()
+        if world != "figures"
+    }  # fmt: skip
+
+
+def figures() -> list[dict[str, str]]:
+    """The seed's figures, in the order of its tables."""
+    return load_toml(SUITES_FILE)["figures"]
+
+
+def train(
+    suite: Suite, out: str | os.PathLike, jobs: int | None = None, backend: str = "local", address: str | None = None,
+    on_result: Callable[[Result], None] = lambda result: None,
+) -> list[Result]:  # fmt: skip
+    """Run the suite's grid into ``out`` (``OUT/WORLD-TASK/LEARNER/seedS``)."""
+    cells, left_out = grid(suite.task_ids, suite.learners, range(suite.seeds), suite.budget, out)
+    if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
+        raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
+    return sweep(cells, jobs=jobs, backend=backend, address=address, on_result=on_result)
+
+
+def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple[list[Path], list[str]]:
+    """Each (task, learner) of the suite whose runs in ``out`` are all finished, as an entry in ``to``; and what
+    is not submitted yet, and why."""
+    written, waiting = [], []
+    for task in suite.task_ids:
+        world, name = resolve(task)
+        for learner in suite.learners:
+            folder = Path(out) / f"{world.name}-{name}" / learner
+            found, problems = records.collect([folder]) if folder.exists() else ([], [])
+            if problems:
+                raise problems[0]
+            runs = [run for record in found for run in record["runs"]]
+            finished = sum(run["status"] == "complete" for run in runs)
+            if len(found) != 1 or finished < suite.seeds:
+                waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished")
+                continue
+            notes = f"ot-bench reproduce {suite.world}: {suite.seeds} seeds, {suite.budget:,} steps each. {suite.cut}"
+            written += [path for path, _ in board.submit(found, to, notes=notes)]
+    return written, waiting
+
+
+def _measured(figure: dict[str, str], entry: dict[str, Any] | None) -> str:
+    """Our figure for one of the seed's."""
+    if figure["measure"] == "none":
+        return "not run here"
+    if entry is None:
+        return "no entry yet"
+    row = board.summary(entry)
+    final = board.format_interval(row["final"], row["final_low"], row["final_high"])
+    name = entry["protocol"].get("metric_name", "success")
+    if figure["measure"] in ("episodes", "steps"):
+        column = f"{figure['measure']}_to_threshold"
+        if row[column] is None:
+            return f"not reached in {board.format_count(row['budget'])} steps ({row['reached']}); final {name} {final}"
+        return f"{board.format_count(row[column])} {figure['measure']} (median, {row['reached']} seeds reached)"
+    if figure["measure"] == "levels":
+        return f"see the level curves below; final {name} {final}"
+    return f"final {name} {final}"
+
+
+def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, name: str = "RESULTS.md") -> Path:
+    """The results page (Markdown) and its level plots (``folder/plots/``): every figure of the seed beside ours,
+    from the entries ``found``."""
+    from .html import plot_levels
+
+    folder = Path(folder)
+    (folder / "plots").mkdir(parents=True, exist_ok=True)
+    by_label = {records.label(entry): entry for entry in found}
+    lines = [
+        "# The seed paper's results on ot-bench",
+        "",
+        f"Generated by `ot-bench reproduce` on {datetime.date.today().isoformat()} from the leaderboard's entries "
+        "(`leaderboard/entries/`); every number of ours comes from an entry, every entry from real runs "
+        "(their seeds, config, commit, hardware and runtime are in the entry files). Cells: IQM over seeds "
+        "[95% stratified bootstrap CI]; steps and episodes: median over the seeds that reached the threshold.",
+        "",
+    ]
+    table = None
+    for figure in figures():
+        if figure["table"] != table:
+            table = figure["table"]
+            lines += ["", f"## {table}", "", "| task | method | the seed | ours | seeds | budget | notes |"]
+            lines.append("|---|---|---|---|---|---|---|")
+        entry = by_label.get(f"{figure['task']}:{figure['method']}")
+        seeds = str(len(entry["runs"])) if entry else "-"
+        budget = board.format_count(board.summary(entry)["budget"]) if entry else "-"
+        notes = entry.get("notes", "") if entry else ""
+        lines.append(
+            f"| `{figure['task']}` | {figure['method']} | {figure['seed']} | {_measured(figure, entry)} | {seeds} "
+            f"| {budget} | {notes} |"
+        )
+    level_tasks = sorted({e["task"] for e in found if any(run.get("levels") for run in e["runs"])})
+    if level_tasks:
+        lines += ["", "## Level curves (the seed's Figures 4, 6 and 7)", ""]
+        lines.append(
+            'Per level, the success of its last 100 training episodes (the seed\'s "average reward") along the '
+            "episodes of the whole run, IQM over seeds with a 95% bootstrap band."
+        )
+    for task in level_tasks:
+        image = Path("plots") / f"levels-{task.replace('/', '-')}.png"
+        plot_levels([e for e in found if e["task"] == task], task, folder / image)
+        lines += ["", f"### `{task}`", "", f"![level curves of {task}]({image.as_posix()})"]
+    page = folder / name
+    with atomic_write(page, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return page

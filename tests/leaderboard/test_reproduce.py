@@ -1,0 +1,52 @@
+"""`ot-bench reproduce`: the comparisons as data, trained into entries, and the generated results page."""
+
+from ot_bench import records
+from ot_bench.cli import main
+from ot_bench.leaderboard import reproduce
+from ot_bench.registry import resolve
+from ot_bench.sweep import grid
+
+
+def test_every_suite_runs_learners_that_apply_to_its_world(tmp_path):
+    suites = reproduce.suites()
+    assert sorted(suites) == ["craft", "football", "stacking"]
+    for suite in suites.values():
+        cells, left_out = grid(suite.task_ids, suite.learners, range(suite.seeds), suite.budget, tmp_path)
+        assert left_out == [] and len(cells) == len(suite.tasks) * len(suite.learners) * suite.seeds
+        assert suite.cut and "  " not in suite.cut
+
+
+def test_every_seed_figure_names_a_task_and_a_measure():
+    suites = reproduce.suites()
+    for figure in reproduce.figures():
+        world, _ = resolve(figure["task"])
+        assert figure["measure"] in ("episodes", "steps", "final", "levels", "none"), figure
+        if figure["measure"] != "none":
+            assert figure["method"] in suites[world.name].learners, figure
+
+
+def test_a_suite_is_trained_submitted_and_written_up(tmp_path):
+    suite = reproduce.Suite("craft", ("get-wood",), ("ours",), 2, 1000, "A test's budget.")
+    out, entries = tmp_path / "runs", tmp_path / "entries"
+    results = reproduce.train(suite, out, jobs=2)
+    assert [r.status for r in results] == ["trained", "trained"]
+    written, waiting = reproduce.submit(suite, out, entries)
+    assert written == [entries / "craft" / "get-wood" / "ours.json"] and waiting == []
+    entry = records.load(written[0])
+    assert [run["seed"] for run in entry["runs"]] == [0, 1] and "A test's budget." in entry["notes"]
+    found, _ = records.collect([entries])
+    page = reproduce.results_page(found, tmp_path / "page").read_text()
+    assert "## Table 6 (Craft)" in page and "| `craft/make-bridge` | ours |" in page and "no entry yet" in page
+
+
+def test_unfinished_runs_are_not_submitted(tmp_path):
+    suite = reproduce.Suite("craft", ("get-wood",), ("ours",), 3, 1000, "cut")
+    reproduce.train(reproduce.Suite("craft", ("get-wood",), ("ours",), 1, 1000, "cut"), tmp_path / "runs")
+    written, waiting = reproduce.submit(suite, tmp_path / "runs", tmp_path / "entries")
+    assert written == [] and waiting == ["craft/get-wood ours: 1 of 3 runs finished"]
+
+
+def test_an_unknown_world_is_one_line_and_exit_code_2(capsys):
+    assert main(["reproduce", "chess"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown world 'chess'; valid: craft, stacking, football, all" in err and len(err.splitlines()) == 1
