@@ -143,6 +143,25 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
             f"| `{figure['task']}` | {figure['method']} | {figure['seed']} | {_measured(figure, entry)} | {seeds} "
             f"| {budget} | {notes} |"
         )
+    lines += ["", "## Every comparison, as the leaderboard ranks it", ""]
+    lines.append(
+        "Per task of the comparisons, every entry (the learners' and the floor and ceiling: a random agent and the "
+        "scripted expert), best first."
+    )
+    for suite in suites().values():
+        for task in suite.task_ids:
+            protocol = resolve(task)[0].protocol
+            lines += ["", f"### `{task}`", ""]
+            lines.append(f"| rank | method | seeds | budget | reached {protocol.threshold:g} | steps to threshold "
+                         f"| episodes to threshold | final {protocol.metric_name} | AUC |")  # fmt: skip
+            lines.append("|---|---|---|---|---|---|---|---|---|")
+            for row in board.table(found, task).itertuples(index=False):
+                lines.append(
+                    f"| {row.rank} | {row.method} | {row.seeds} | {board.format_count(row.budget)} | {row.reached} "
+                    f"| {board.format_count(row.steps_to_threshold)} | {board.format_count(row.episodes_to_threshold)} "
+                    f"| {board.format_interval(row.final, row.final_low, row.final_high)} "
+                    f"| {board.format_interval(row.auc, row.auc_low, row.auc_high)} |"
+                )
     level_tasks = sorted({e["task"] for e in found if any(run.get("levels") for run in e["runs"])})
     if level_tasks:
         lines += ["", "## Level curves (the seed's Figures 4, 6 and 7)", ""]

@@ -299,10 +299,13 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     world, name = resolve(args.task)
     factory = load_factory(args.agent)
     method = args.name or args.agent.rpartition(":")[2]
+    probe = gym.make(world.env_id(name))
     try:  # one agent made to see its shape: the protocol it can take
-        agent = build(factory, env=gym.make(world.env_id(name)), seed=0, task=args.task)
+        agent = build(factory, env=probe, seed=0, task=args.task)
     except Exception as error:  # the user's factory failing is bad input, said in one line
         raise AgentError(f"--agent {args.agent!r}: the factory raised {type(error).__name__}: {error}") from None
+    finally:
+        probe.close()
     kind = protocol_of(agent, args.protocol)
     protocol = world.protocol if args.budget is None else replace(world.protocol, budget=args.budget)
     seeds = args.seeds or ([0] if kind == "policy" else [0, 1, 2])
@@ -325,10 +328,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         print(f"marl-eval JSON: {args.marl_eval}")
     from .leaderboard import board
 
-    shipped, problems = board.entries(args.runs)
+    others, problems = board.entries(args.runs)
     _report(problems)
     yours = {**record, "source": board.YOURS}
-    print(board.format_table(board.table([*shipped, yours], args.task), world.protocol))
+    print(board.format_table(board.table([*others, yours], args.task), world.protocol))
     return 0
 
 
