@@ -133,12 +133,12 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
     for figure in figures():
         if figure["table"] != table:
             table = figure["table"]
-            lines += ["", f"## {table}", "", "| task | method | the seed | ours | seeds | budget | notes |"]
-            lines.append("|---|---|---|---|---|---|---|")
+            header = "| task | method | the seed | ours | seeds | budget | where ours differs, why |"
+            lines += ["", f"## {table}", "", header, "|---" * 7 + "|"]
         entry = by_label.get(f"{figure['task']}:{figure['method']}")
         seeds = str(len(entry["runs"])) if entry else "-"
         budget = board.format_count(board.summary(entry)["budget"]) if entry else "-"
-        notes = entry.get("notes", "") if entry else ""
+        notes = " ".join(figure.get("why", "").split()) or (entry.get("notes", "") if entry else "")
         lines.append(
             f"| `{figure['task']}` | {figure['method']} | {figure['seed']} | {_measured(figure, entry)} | {seeds} "
             f"| {budget} | {notes} |"
