@@ -31,14 +31,17 @@ SUITES_FILE = Path(__file__).with_name("reproduce.toml")
 
 @dataclass(frozen=True)
 class Suite:
-    """One world's comparison: ``learners`` on ``tasks``, ``seeds`` runs each of ``budget`` steps."""
+    """One comparison: ``learners`` on ``tasks`` of ``world``, ``seeds`` runs each of ``budget`` steps."""
 
+    name: str
     world: str
     tasks: tuple[str, ...]
     learners: tuple[str, ...]
     seeds: int
     budget: int
     cut: str  # where and why the budget is below the seed's
+    config: str | None = None  # hyperparameters overriding the learners' defaults (a path in a source checkout)
+    entries: str | None = None  # where its entries go, if not to the leaderboard's (the CI reference)
 
     @property
     def task_ids(self) -> list[str]:
@@ -46,14 +49,23 @@ class Suite:
 
 
 def suites() -> dict[str, Suite]:
-    """Each world's comparison (the data file's tables other than ``figures``)."""
+    """Each comparison (the data file's tables other than ``figures``)."""
     data = load_toml(SUITES_FILE)
     return {
-        world: Suite(world, tuple(table["tasks"]), tuple(table["learners"]), table["seeds"], table["budget"],
-                     " ".join(table["cut"].split()))  # the data file wraps its lines
-        for world, table in data.items()
-        if world != "figures"
-    }  # fmt: skip
+        name: Suite(
+            name=name,
+            world=table.get("world", name),
+            tasks=tuple(table["tasks"]),
+            learners=tuple(table["learners"]),
+            seeds=table["seeds"],
+            budget=table["budget"],
+            cut=" ".join(table["cut"].split()),  # the data file wraps its lines
+            config=table.get("config"),
+            entries=table.get("entries"),
+        )
+        for name, table in data.items()
+        if name != "figures"
+    }
 
 
 def figures() -> list[dict[str, str]]:
@@ -65,21 +77,25 @@ def train(
     suite: Suite, out: str | os.PathLike, jobs: int | None = None, backend: str = "local", address: str | None = None,
     on_result: Callable[[Result], None] = lambda result: None,
 ) -> list[Result]:  # fmt: skip
-    """Run the suite's grid into ``out`` (``OUT/WORLD-TASK/LEARNER/seedS``)."""
-    cells, left_out = grid(suite.task_ids, suite.learners, range(suite.seeds), suite.budget, out)
+    """Run the suite's grid into ``out`` (``OUT/SUITE/WORLD-TASK/LEARNER/seedS``)."""
+    if suite.config is not None and not Path(suite.config).is_file():
+        raise ValueError(f"suite {suite.name!r} needs {suite.config}: run it from a source checkout's root")
+    cells, left_out = grid(
+        suite.task_ids, suite.learners, range(suite.seeds), suite.budget, Path(out) / suite.name, suite.config
+    )
     if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
         raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
     return sweep(cells, jobs=jobs, backend=backend, address=address, on_result=on_result)
 
 
 def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple[list[Path], list[str]]:
-    """Each (task, learner) of the suite whose runs in ``out`` are all finished, as an entry in ``to``; and what
-    is not submitted yet, and why."""
+    """Each (task, learner) of the suite whose runs in ``out`` are all finished, as an entry in ``to`` (or the
+    suite's own ``entries`` folder); and what is not submitted yet, and why."""
     written, waiting = [], []
     for task in suite.task_ids:
         world, name = resolve(task)
         for learner in suite.learners:
-            folder = Path(out) / f"{world.name}-{name}" / learner
+            folder = Path(out) / suite.name / f"{world.name}-{name}" / learner
             found, problems = records.collect([folder]) if folder.exists() else ([], [])
             if problems:
                 raise problems[0]
@@ -88,8 +104,8 @@ def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple
             if len(found) != 1 or finished < suite.seeds:
                 waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished")
                 continue
-            notes = f"ot-bench reproduce {suite.world}: {suite.seeds} seeds, {suite.budget:,} steps each. {suite.cut}"
-            written += [path for path, _ in board.submit(found, to, notes=notes)]
+            notes = f"ot-bench reproduce {suite.name}: {suite.seeds} seeds, {suite.budget:,} steps each. {suite.cut}"
+            written += [path for path, _ in board.submit(found, suite.entries or to, notes=notes)]
     return written, waiting
 
 
@@ -149,6 +165,8 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
         "scripted expert), best first."
     )
     for suite in suites().values():
+        if suite.entries is not None:  # not on the leaderboard
+            continue
         for task in suite.task_ids:
             protocol = resolve(task)[0].protocol
             lines += ["", f"### `{task}`", ""]

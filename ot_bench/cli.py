@@ -152,7 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--address", help="the Ray cluster's address (ray.init(address=...); default: a local Ray)")
 
     reproduce = commands.add_parser("reproduce", help="the seed paper's comparisons: train, submit, the results page")
-    reproduce.add_argument("world", metavar="WORLD", help="craft, stacking, football or all")
+    reproduce.add_argument("suite", metavar="SUITE", help="craft, stacking, football, ci (the CI reference) or all")
     reproduce.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="run directories (runs/reproduce)")
     reproduce.add_argument(
         "--to", type=Path, default=Path("leaderboard/entries"), metavar="DIR",
@@ -419,13 +419,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .leaderboard import reproduce
 
     suites = reproduce.suites()
-    if args.world not in (*suites, "all"):
-        raise UnknownNameError(f"unknown world {args.world!r}; valid: {', '.join(suites)}, all")
+    if args.suite not in (*suites, "all"):
+        raise UnknownNameError(f"unknown suite {args.suite!r}; valid: {', '.join(suites)}, all")
     failed = 0
-    for world in suites if args.world == "all" else (args.world,):
-        suite = suites[world]
+    for name in suites if args.suite == "all" else (args.suite,):
+        suite = suites[name]
         if not args.no_train:
-            print(f"{world}: {', '.join(suite.learners)} on {', '.join(suite.tasks)}, {suite.seeds} seeds, "
+            print(f"{name}: {', '.join(suite.learners)} on {', '.join(suite.task_ids)}, {suite.seeds} seeds, "
                   f"{suite.budget:,} steps each, into {args.out}")  # fmt: skip
             results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result)
             failed += sum(r.status == "failed" for r in results)

@@ -1,5 +1,7 @@
 """`ot-bench reproduce`: the comparisons as data, trained into entries, and the generated results page."""
 
+from pathlib import Path
+
 from ot_bench import records
 from ot_bench.cli import main
 from ot_bench.leaderboard import reproduce
@@ -9,7 +11,7 @@ from ot_bench.sweep import grid
 
 def test_every_suite_runs_learners_that_apply_to_its_world(tmp_path):
     suites = reproduce.suites()
-    assert sorted(suites) == ["craft", "football", "stacking"]
+    assert sorted(suites) == ["ci", "craft", "football", "stacking"]
     for suite in suites.values():
         cells, left_out = grid(suite.task_ids, suite.learners, range(suite.seeds), suite.budget, tmp_path)
         assert left_out == [] and len(cells) == len(suite.tasks) * len(suite.learners) * suite.seeds
@@ -25,8 +27,15 @@ def test_every_seed_figure_names_a_task_and_a_measure():
             assert figure["method"] in suites[world.name].learners, figure
 
 
+def test_the_ci_reference_is_the_ci_suites_entry():
+    suite = reproduce.suites()["ci"]
+    entry = records.load(Path(__file__).parents[2] / suite.entries / "craft" / "get-wood" / "ours.json")
+    assert [run["seed"] for run in entry["runs"]] == list(range(suite.seeds))
+    assert entry["notes"].startswith("ot-bench reproduce ci:") and entry["protocol"]["eval_every"] == 2000
+
+
 def test_a_suite_is_trained_submitted_and_written_up(tmp_path):
-    suite = reproduce.Suite("craft", ("get-wood",), ("ours",), 2, 1000, "A test's budget.")
+    suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 2, 1000, "A test's budget.")
     out, entries = tmp_path / "runs", tmp_path / "entries"
     results = reproduce.train(suite, out, jobs=2)
     assert [r.status for r in results] == ["trained", "trained"]
@@ -40,8 +49,8 @@ def test_a_suite_is_trained_submitted_and_written_up(tmp_path):
 
 
 def test_unfinished_runs_are_not_submitted(tmp_path):
-    suite = reproduce.Suite("craft", ("get-wood",), ("ours",), 3, 1000, "cut")
-    reproduce.train(reproduce.Suite("craft", ("get-wood",), ("ours",), 1, 1000, "cut"), tmp_path / "runs")
+    suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 3, 1000, "cut")
+    reproduce.train(reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 1000, "cut"), tmp_path / "runs")
     written, waiting = reproduce.submit(suite, tmp_path / "runs", tmp_path / "entries")
     assert written == [] and waiting == ["craft/get-wood ours: 1 of 3 runs finished"]
 
@@ -49,4 +58,4 @@ def test_unfinished_runs_are_not_submitted(tmp_path):
 def test_an_unknown_world_is_one_line_and_exit_code_2(capsys):
     assert main(["reproduce", "chess"]) == 2
     err = capsys.readouterr().err
-    assert "unknown world 'chess'; valid: craft, stacking, football, all" in err and len(err.splitlines()) == 1
+    assert "unknown suite 'chess'; valid: craft, stacking, football, ci, all" in err and len(err.splitlines()) == 1
