@@ -118,11 +118,19 @@ def truncated_config(run):
     return run / "config.json", "(file)"
 
 
+def _drop(path, *keys):
+    """``path``'s JSON without the field at ``keys``; returns the path and the field as RecordError names it."""
+    data = json.loads(path.read_text())
+    parent = data
+    for key in keys[:-1]:
+        parent = parent[key]
+    del parent[keys[-1]]
+    path.write_text(json.dumps(data))
+    return path, "/".join(keys)
+
+
 def config_without_seed(run):
-    config = json.loads((run / "config.json").read_text())
-    del config["seed"]
-    (run / "config.json").write_text(json.dumps(config))
-    return run / "config.json", "seed"
+    return _drop(run / "config.json", "seed")
 
 
 def garbage_curve(run):
@@ -146,17 +154,11 @@ def truncated_curve(run):  # cut in the middle of a row, as an interrupted copy 
 
 
 def hyperparameters_without_eval_every(run):
-    config = json.loads((run / "config.json").read_text())
-    del config["hyperparameters"]["eval_every"]
-    (run / "config.json").write_text(json.dumps(config))
-    return run / "config.json", "hyperparameters/eval_every"
+    return _drop(run / "config.json", "hyperparameters", "eval_every")
 
 
 def metrics_without_budget(run):
-    metrics = json.loads((run / "metrics.json").read_text())
-    del metrics["budget"]
-    (run / "metrics.json").write_text(json.dumps(metrics))
-    return run / "metrics.json", "budget"
+    return _drop(run / "metrics.json", "budget")
 
 
 def truncated_metrics(run):
