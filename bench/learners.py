@@ -22,17 +22,17 @@ already finished in ``--out``.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import statistics
-import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-THRESHOLD = 0.9
+from ot_bench import records
+from ot_bench.registry import resolve
+from ot_bench.sweep import Cell, run_cell
+
 # world -> (tasks, learners, the learner the budget is for, seed figures: (task, learner) -> text)
 SUITES = {
     "craft": (
@@ -68,35 +68,24 @@ DEFAULT_SEEDS = {"craft": 5, "stacking": 5, "football": 3}
 
 
 def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path, configs: dict[str, Path]) -> Path:
-    run = out / f"{world}-{task}" / learner / f"seed{seed}"
-    metrics = run / "metrics.json"
-    if metrics.exists() and json.loads(metrics.read_text()).get("budget") == budget:
-        return run
-    command = [sys.executable, "-m", "ot_bench.cli", "train", f"{world}/{task}", "--learner", learner]
-    command += ["--seed", str(seed), "--budget", str(budget), "--out", str(run)]
-    if learner in configs:
-        command += ["--config", str(configs[learner])]
-    if (run / "config.json").exists():
-        command.append("--resume")
-    environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    result = subprocess.run(command, env=environment, capture_output=True, text=True)
-    if result.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed:\n{result.stderr[-2000:]}")
-    return run
+    """One run, as ot-bench sweep runs it (its own single-threaded process; finished runs are read back)."""
+    cell = Cell(f"{world}/{task}", learner, seed, budget, out / f"{world}-{task}" / learner / f"seed{seed}",
+                configs.get(learner))  # fmt: skip
+    result = run_cell(cell)
+    if result.status == "failed":
+        raise RuntimeError(f"{' '.join(cell.command())} failed: {result.message}")
+    return cell.out
 
 
 def summary(run: Path) -> dict:
-    """A run's first point at the threshold, its final figures, its time and speed."""
-    with open(run / "curve.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
+    """A run's first point at the threshold and its final figures (its record), its time and speed."""
+    (recorded,) = records.from_run_directory(run)["runs"]
     metrics = json.loads((run / "metrics.json").read_text())
-    column = "composed_success" if "composed_success" in rows[0] else "success"
-    reached = next((row for row in rows if row[column] not in ("", None) and float(row[column]) >= THRESHOLD), None)
-    last = rows[-1]
+    last = recorded.get("levels", [])[-1:]
     return {
-        "last_level": f"{last.get('task', '')} {float(last['success']):.2f}" if "task" in last else "",
-        "reached_episodes": None if reached is None else int(reached["episodes"]),
-        "reached_steps": None if reached is None else int(reached["env_steps"]),
+        "last_level": f"{last[0]['task']} {last[0]['success']:.2f}" if last else "",
+        "reached_episodes": recorded["episodes_to_threshold"],
+        "reached_steps": recorded["steps_to_threshold"],
         "final_success": metrics["final_success"],
         "final_return": metrics["final_return"],
         "wall_clock_s": metrics["wall_clock_s"],
@@ -165,7 +154,8 @@ def main() -> None:
     print(f"{args.world}: {len(seeds)} seeds, budget {budget:,} steps for ours, x{args.beyond:g} for the others")
     for learner, file in configs.items():
         print(f"{learner} with --config {file}: {file.read_text().strip()}")
-    print(f"threshold: success >= {THRESHOLD} (the composed agent's, for hierarchical learners)")
+    threshold = resolve(f"{args.world}/{tasks[0]}")[0].protocol.threshold
+    print(f"threshold: success >= {threshold:g} (the composed agent's, for hierarchical learners)")
     header = (
         f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "
         f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  "
