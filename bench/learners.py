@@ -1,8 +1,13 @@
-"""The seed's learning comparisons (issue 5, section 3) as `ot-bench train` runs, with the seed's figures beside ours.
+"""The seed's learning comparisons as `ot-bench train` runs, with their speed and the seed's figures beside ours.
 
     python bench/learners.py craft      [--seeds 5] [--budget 300000] [--jobs 2] [--out bench-runs]
-    python bench/learners.py stacking   [--seeds 5] [--budget 500000]
-    python bench/learners.py football   [--seeds 3] [--budget 2100000] [--config ours=FILE ...]
+    python bench/learners.py stacking   [--tasks stack-3] [--learners ours hac]
+    python bench/learners.py football   [--budget 900000] [--config ours=FILE ...]
+
+The suites (tasks, learners, seeds, budgets) and the seed's figures are
+``leaderboard/reproduce.toml``'s, the comparisons `ot-bench reproduce` runs;
+this script adds the wall-clock time and steps per second, ``--beyond`` and
+per-learner ``--config`` for experiments.
 
 Each (task, learner, seed) is one run directory under ``--out`` (resumable:
 a finished run is read back, an interrupted one continues), run by
@@ -30,41 +35,13 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from ot_bench import records
+from ot_bench.leaderboard import reproduce
 from ot_bench.registry import resolve
 from ot_bench.sweep import Cell, run_cell
 
-# world -> (tasks, learners, the learner the budget is for, seed figures: (task, learner) -> text)
-SUITES = {
-    "craft": (
-        ("make-bridge", "get-gold"),
-        ("ours", "ovi", "flat-dqn"),
-        {
-            ("make-bridge", "ours"): "0.9 after 7974 +- 1853 episodes (Table 6)",
-            ("get-gold", "ours"): "0.9 after 10516 +- 2833 episodes (Table 6)",
-            ("make-bridge", "ovi"): "below ours at every level (Figures 4, 6)",
-            ("get-gold", "ovi"): "below ours at every level (Figures 4, 6)",
-        },
-    ),
-    "stacking": (
-        ("stack-3",),
-        ("ours", "hac"),
-        {
-            ("stack-3", "ours"): "success 1.0 after (4.5 +- 0.1) x 10^5 steps",
-            ("stack-3", "hac"): "success 0.138 after (67.2 +- 0.1) x 10^5 steps",
-        },
-    ),
-    "football": (
-        ("easy",),
-        ("ours", "ovi", "flat-dqn"),
-        {
-            ("easy", "ours"): "goal difference 5.79 +- 0.92 after 0.3M + 1.8M steps (Table 9)",
-            ("easy", "ovi"): "goal difference 1.2 +- 0.22 after 4.2M steps (Table 9)",
-            ("easy", "flat-dqn"): "1-player DQN: 8.16 +- 1.05 after 500M steps (Table 9)",
-        },
-    ),
-}
-DEFAULT_BUDGETS = {"craft": 300_000, "stacking": 500_000, "football": 2_100_000}
-DEFAULT_SEEDS = {"craft": 5, "stacking": 5, "football": 3}
+# The comparisons and the seed's figures: leaderboard/reproduce.toml (what `ot-bench reproduce` runs).
+SUITES = {name: suite for name, suite in reproduce.suites().items() if name in ("craft", "stacking", "football")}
+SEED_FIGURES = {(f["task"], f["method"]): f"{f['seed']} ({f['table']})" for f in reproduce.figures()}
 
 
 def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path, configs: dict[str, Path]) -> Path:
@@ -111,8 +88,8 @@ def _mean(values: list, digits: int = 2) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("world", choices=sorted(SUITES))
-    parser.add_argument("--seeds", type=int, help="seeds per learner (default: 5; football 3)")
-    parser.add_argument("--budget", type=int, help="environment steps for ours (default: per world)")
+    parser.add_argument("--seeds", type=int, help="seeds per learner (default: the suite's, reproduce.toml)")
+    parser.add_argument("--budget", type=int, help="environment steps for ours (default: the suite's)")
     parser.add_argument("--beyond", type=float, default=1.0, help="the other learners' budget, times ours (1)")
     parser.add_argument("--tasks", nargs="+", help="a subset of the world's tasks")
     parser.add_argument("--learners", nargs="+", help="a subset of the world's learners")
@@ -130,10 +107,10 @@ def main() -> None:
         if not file or not Path(file).is_file():
             parser.error(f"--config {item!r}: use LEARNER=FILE with an existing file")
         configs[learner] = Path(file).resolve()
-    tasks, learners, seed_figures = SUITES[args.world]
-    tasks, learners = args.tasks or tasks, args.learners or learners
-    seeds = range(args.seeds or DEFAULT_SEEDS[args.world])
-    budget = args.budget or DEFAULT_BUDGETS[args.world]
+    suite = SUITES[args.world]
+    tasks, learners = args.tasks or suite.tasks, args.learners or suite.learners
+    seeds = range(args.seeds or suite.seeds)
+    budget = args.budget or suite.budget
     grid = [
         (task, learner, seed, budget if learner == "ours" else int(budget * args.beyond))
         for task in tasks
@@ -171,7 +148,7 @@ def main() -> None:
             f"{_mean([r['final_success'] for r in results]):>15} {_mean([r['final_return'] for r in results]):>15} "
             f"{statistics.fmean(r['wall_clock_s'] for r in results):>7.0f} "
             f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {results[0]['last_level']:<22} "
-            f"{seed_figures.get((task, learner), '')}"
+            f"{SEED_FIGURES.get((f'{args.world}/{task}', learner), '')}"
         )
     if not args.report:
         print(f"wall clock for the whole comparison: {elapsed:.0f} s with {args.jobs} jobs")
