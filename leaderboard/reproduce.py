@@ -31,7 +31,8 @@ SUITES_FILE = Path(__file__).with_name("reproduce.toml")
 
 @dataclass(frozen=True)
 class Suite:
-    """One comparison: ``learners`` on ``tasks`` of ``world``, ``seeds`` runs each of ``budget`` steps."""
+    """One comparison: ``learners`` on ``tasks`` of ``world``, ``seeds`` runs each of ``budget`` steps (or the
+    learner's own in ``budgets``)."""
 
     name: str
     world: str
@@ -40,12 +41,16 @@ class Suite:
     seeds: int
     budget: int
     cut: str  # where and why the budget is below the seed's
+    budgets: tuple[tuple[str, int], ...] = ()  # (learner, budget) where a learner's differs from ``budget``
     config: str | None = None  # hyperparameters overriding the learners' defaults (a path in a source checkout)
     entries: str | None = None  # where its entries go, if not to the leaderboard's (the CI reference)
 
     @property
     def task_ids(self) -> list[str]:
         return [f"{self.world}/{task}" for task in self.tasks]
+
+    def budget_of(self, learner: str) -> int:
+        return dict(self.budgets).get(learner, self.budget)
 
 
 def suites() -> dict[str, Suite]:
@@ -59,6 +64,7 @@ def suites() -> dict[str, Suite]:
             learners=tuple(table["learners"]),
             seeds=table["seeds"],
             budget=table["budget"],
+            budgets=tuple(table.get("budgets", {}).items()),
             cut=" ".join(table["cut"].split()),  # the data file wraps its lines
             config=table.get("config"),
             entries=table.get("entries"),
@@ -80,11 +86,14 @@ def train(
     """Run the suite's grid into ``out`` (``OUT/SUITE/WORLD-TASK/LEARNER/seedS``)."""
     if suite.config is not None and not Path(suite.config).is_file():
         raise ValueError(f"suite {suite.name!r} needs {suite.config}: run it from a source checkout's root")
-    cells, left_out = grid(
-        suite.task_ids, suite.learners, range(suite.seeds), suite.budget, Path(out) / suite.name, suite.config
-    )
-    if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
-        raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
+    cells = []
+    for learner in suite.learners:
+        some, left_out = grid(suite.task_ids, [learner], range(suite.seeds), suite.budget_of(learner),
+                              Path(out) / suite.name, suite.config)  # fmt: skip
+        if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
+            raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
+        cells += some
+    cells.sort(key=lambda cell: suite.task_ids.index(cell.task))  # task by task, as the results come in
     return sweep(cells, jobs=jobs, backend=backend, address=address, on_result=on_result)
 
 
@@ -104,7 +113,8 @@ def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple
             if len(found) != 1 or finished < suite.seeds:
                 waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished")
                 continue
-            notes = f"ot-bench reproduce {suite.name}: {suite.seeds} seeds, {suite.budget:,} steps each. {suite.cut}"
+            budget = suite.budget_of(learner)
+            notes = f"ot-bench reproduce {suite.name}: {suite.seeds} seeds, {budget:,} steps each. {suite.cut}"
             written += [path for path, _ in board.submit(found, suite.entries or to, notes=notes)]
     return written, waiting
 

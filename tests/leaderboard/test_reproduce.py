@@ -59,3 +59,10 @@ def test_an_unknown_world_is_one_line_and_exit_code_2(capsys):
     assert main(["reproduce", "chess"]) == 2
     err = capsys.readouterr().err
     assert "unknown suite 'chess'; valid: craft, stacking, football, ci, all" in err and len(err.splitlines()) == 1
+
+
+def test_a_learner_may_have_its_own_budget(tmp_path):
+    suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours", "flat-dqn"), 1, 1000, "cut", (("flat-dqn", 500),))
+    cells, _ = grid(suite.task_ids, suite.learners, [0], suite.budget, tmp_path)
+    assert [suite.budget_of(cell.learner) for cell in cells] == [1000, 500]
+    assert reproduce.suites()["football"].budget_of("flat-dqn") < reproduce.suites()["football"].budget
