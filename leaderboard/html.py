@@ -360,7 +360,11 @@ def plot_levels(found: Sequence[dict[str, Any]], task: str, path: str | Path) ->
         panel.set_ylim(-0.02, 1.02)
         panel.grid(alpha=0.3)
     panels[0].set_ylabel("training success (last 100)")
-    panels[0].legend(loc="best", fontsize="small")
+    shown = {}  # a learner may be missing from a panel (no points at that node yet): one legend for all
+    for panel in panels:
+        shown.update(zip(*reversed(panel.get_legend_handles_labels()), strict=True))
+    if shown:
+        figure.legend(list(shown.values()), list(shown), loc="upper right", fontsize="small")
     figure.suptitle(task)
     figure.tight_layout()
     with atomic_write(path, "wb") as f:
