@@ -21,6 +21,7 @@ import pandas as pd
 
 from ot_bench import records
 from ot_bench.evaluation import Protocol
+from ot_bench.io import safe_filename
 from ot_bench.registry import resolve
 from ot_bench.stats import stratified_bootstrap_ci
 
@@ -45,8 +46,7 @@ def entries(paths: Iterable[str | os.PathLike] = ()) -> tuple[list[dict[str, Any
 def entry_path(record: dict[str, Any], folder: str | os.PathLike = ENTRIES) -> Path:
     """Where an entry lives: ``FOLDER/WORLD/TASK/METHOD.json`` (one file per task and method)."""
     world, task = record["task"].split("/")
-    safe = "".join(c if c.isalnum() or c in "-_." else "-" for c in record["method"])
-    return Path(folder) / world / task / f"{safe}.json"
+    return Path(folder) / world / task / f"{safe_filename(record['method'])}.json"
 
 
 def submit(

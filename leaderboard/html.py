@@ -285,6 +285,13 @@ def _step_curves(runs: Sequence[dict[str, Any]], grid: np.ndarray) -> np.ndarray
     return out
 
 
+def _band(axes: Any, x: np.ndarray, runs: Sequence[dict[str, Any]], colour: str, label: str) -> None:
+    """The runs' IQM at ``x`` as steps, with its 95% stratified bootstrap band."""
+    centre, low, high = stats.stratified_bootstrap_ci([_step_curves(runs, x)])
+    axes.plot(x, centre, color=colour, drawstyle="steps-post", label=label)
+    axes.fill_between(x, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
+
+
 def _label(rank: int, record: dict[str, Any]) -> str:
     # matplotlib reads $...$ as mathematics (a stray one fails the drawing); the rank keeps a name that starts
     # with "_" from being dropped from the legend
@@ -310,9 +317,7 @@ def _plot(task: str, ranked: Sequence[dict[str, Any]], file: Any) -> None:
             # the line ends exactly at the record's last step; a run that ended before it (merged records' budgets
             # may differ) keeps its last success, as one that stopped once solved does
             shown = np.append(grid[grid < horizon], horizon)
-            centre, low, high = stats.stratified_bootstrap_ci([_step_curves(record["runs"], shown)])
-            axes.plot(shown, centre, color=colour, drawstyle="steps-post", label=_label(rank, record))
-            axes.fill_between(shown, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
+            _band(axes, shown, record["runs"], colour, _label(rank, record))
         else:
             final = [float(run["final"]["success"] or 0.0) for run in record["runs"]]
             axes.axhline(float(stats.iqm(final)), color=colour, linestyle="--", label=_label(rank, record))
@@ -351,10 +356,7 @@ def plot_levels(found: Sequence[dict[str, Any]], task: str, path: str | Path) ->
             if not end:
                 continue
             grid = np.linspace(0, end, GRID_POINTS)
-            centre, low, high = stats.stratified_bootstrap_ci([_step_curves(runs, grid)])
-            colour = f"C{index % 10}"
-            panel.plot(grid, centre, color=colour, drawstyle="steps-post", label=record["method"].replace("$", r"\$"))
-            panel.fill_between(grid, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
+            _band(panel, grid, runs, f"C{index % 10}", record["method"].replace("$", r"\$"))
         panel.set_title(f"level {number}: {node}", fontsize="small")
         panel.set_xlabel("episodes (whole run)")
         panel.set_ylim(-0.02, 1.02)

@@ -17,7 +17,7 @@ from gymnasium.envs.registration import load_env_creator
 from . import __version__, records
 from .agents import PROTOCOLS
 from .data import load_toml
-from .io import atomic_write, write_json
+from .io import atomic_write, safe_filename, write_json
 from .registry import UnknownNameError, World, make, resolve, worlds
 from .regression import TESTS
 from .runs import RunDirectory
@@ -309,7 +309,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     kind = protocol_of(agent, args.protocol)
     protocol = world.protocol if args.budget is None else replace(world.protocol, budget=args.budget)
     seeds = args.seeds or ([0] if kind == "policy" else [0, 1, 2])
-    out = args.out or Path("runs") / "evaluate" / f"{world.name}-{name}" / f"{_safe(method)}.json"
+    out = args.out or Path("runs") / "evaluate" / f"{world.name}-{name}" / f"{safe_filename(method)}.json"
     budget = (
         f", budget {protocol.budget:,} steps, evaluated every {protocol.eval_every:,}" if kind == "learning" else ""
     )
@@ -460,10 +460,6 @@ def _unrecognized(parser: argparse.ArgumentParser, command: str, unknown: list[s
     return (
         f"ot-bench {command}: error: unrecognized arguments: {' '.join(unknown)}; valid options: {', '.join(options)}"
     )
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "-" for c in name)
 
 
 def _report(problems: list) -> None:

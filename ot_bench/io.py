@@ -45,6 +45,11 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         raise
 
 
+def safe_filename(name: str) -> str:
+    """``name`` with every character but letters, digits, ``-``, ``_`` and ``.`` replaced by ``-``."""
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in name)
+
+
 def write_json(path: str | os.PathLike, data: object) -> None:
     with atomic_write(path, "w") as f:
         json.dump(data, f, indent=2, sort_keys=True)

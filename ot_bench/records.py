@@ -42,12 +42,18 @@ def schema() -> dict[str, Any]:
     return json.loads(SCHEMA_FILE.read_text())
 
 
+@cache
+def _validator() -> Any:
+    import jsonschema
+
+    return jsonschema.Draft202012Validator(schema())
+
+
 def validate(record: Any, source: str | os.PathLike = "record") -> dict[str, Any]:
     """``record`` if it follows the schema and names a known task by its env id; else :class:`RecordError`."""
     import jsonschema
 
-    validator = jsonschema.Draft202012Validator(schema())
-    error = jsonschema.exceptions.best_match(validator.iter_errors(record))
+    error = jsonschema.exceptions.best_match(_validator().iter_errors(record))
     if error is not None:
         path = [str(part) for part in error.absolute_path]
         if error.validator == "required":  # name the missing field itself
@@ -71,13 +77,7 @@ def validate(record: Any, source: str | os.PathLike = "record") -> dict[str, Any
 
 def load(path: str | os.PathLike) -> dict[str, Any]:
     """A record file, validated."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except OSError as error:
-        raise RecordError(path, "(file)", f"cannot read it: {error.strerror or error}") from None
-    except ValueError as error:
-        raise RecordError(path, "(file)", f"not valid JSON (truncated or corrupt?): {error}") from None
-    return validate(data, path)
+    return validate(_read_json(Path(path)), path)
 
 
 def write(path: str | os.PathLike, record: dict[str, Any]) -> None:
