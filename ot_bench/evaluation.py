@@ -90,16 +90,11 @@ def evaluate(policy: Callable[[Any], Any], env: gym.Env, seeds: Sequence[int] = 
     """Play one episode per seed with ``policy`` (observation -> action) and score them; errors propagate."""
     tallies = []
     for seed in seeds:
-        tally = {"return": 0.0, "steps": 0, "success": False}
+        tally = {"status": "ok", "return": 0.0, "steps": 0, "success": False}
         _episode(policy, env, seed, tally)
         tallies.append(tally)
-    n = len(seeds)
-    return Score(
-        n,
-        sum(t["success"] for t in tallies) / n,
-        sum(t["return"] for t in tallies) / n,
-        sum(t["steps"] for t in tallies) / n,
-    )
+    score = summarize(tallies)
+    return Score(score["episodes"], score["success"], score["return"], score["steps"])
 
 
 class EpisodeTimeout(Exception):
