@@ -184,18 +184,13 @@ class HierarchicalLearner(Learner):
             env = OptionTemplateWrapper(self._make_env(node.task), self.task, level)
             if not self.top_down:  # fixed controllers (stacking's motions) are no task of the hierarchy: they stay
                 for subtask in set(node.subtasks) & set(self.hierarchy.tasks):
-                    env.replace(subtask, self._composed(subtask, env.env))
+                    env.replace(subtask, compose(self.task, self.level_policies(env.env), env.env, node=subtask))
             self._envs[key] = env
         return self._envs[key]
 
     def _make_env(self, task: str) -> gym.Env:
         """Every level on the task env's default observation, so the levels compose on one env (level views)."""
         return gym.make(self.world.env_id(task), **self.config["env"])
-
-    def _composed(self, task: str, env: gym.Env, rng: np.random.Generator | None = None) -> Any:
-        """The agent for ``task`` on ``env`` from the learned levels; with ``rng``, each level as evaluated."""
-        policies = {t: self._policy(t, env.unwrapped, rng) for t in self.agents}
-        return compose(self.task, policies, env, node=task)
 
     def _policy(self, task: str, world: Any, rng: np.random.Generator | None = None) -> Callable[[Any], int]:
         """A node's policy on ``world``: greedy (with ``rng``: as evaluated, see :meth:`_evaluation_policy`),
@@ -244,14 +239,21 @@ class HierarchicalLearner(Learner):
     def _composed_score(self) -> Score:
         # Every episode is reset with an evaluation seed, so one env serves every evaluation.
         raw = self._root_env = self._root_env or self._make_env(self.hierarchy.root)
-        agent = OptionPolicy(self._composed(self.hierarchy.root, raw, self._evaluation_rng()), raw)
-        return evaluate(agent.act, raw, self._eval_seeds)
+        return evaluate(self.policy(raw, evaluation=True).act, raw, self._eval_seeds)
 
     # -- acting ------------------------------------------------------------------------------
 
-    def policy(self, env: gym.Env) -> OptionPolicy:
-        """The composed agent acting on ``env`` (the root task's raw env), with ``act`` and ``predict``."""
-        return OptionPolicy(self._composed(self.hierarchy.root, env), env)
+    def policy(self, env: gym.Env, evaluation: bool = False) -> OptionPolicy:
+        """The composed agent acting on ``env`` (the root task's raw env), with ``act`` and ``predict``;
+        with ``evaluation``, every level acts as the protocol evaluates it (see :meth:`level_policies`)."""
+        return OptionPolicy(compose(self.task, self.level_policies(env, evaluation), env), env)
+
+    def level_policies(self, env: gym.Env, evaluation: bool = False) -> dict[str, Callable[[Any], int]]:
+        """Each learned level's policy over its node's actions (templates, then primitives) on ``env``'s
+        world: greedy, or with ``evaluation`` as the protocol evaluates it (epsilon-greedy with
+        ``eval_epsilon``, all levels drawing from one generator seeded for the evaluation)."""
+        rng = self._evaluation_rng() if evaluation else None
+        return {task: self._policy(task, env.unwrapped, rng) for task in self.agents}
 
     # -- saving ------------------------------------------------------------------------------
 

@@ -190,3 +190,14 @@ def test_bottom_up_composes_placements_that_are_no_tasks_of_their_own():
     learner = make_learner("ovi", "stacking/stack-2", config, seed=0).learn(3_000)
     assert learner.learned == ["stack-2-place-0", "stack-2-place-1", "stack-2"]
     assert learner.curve[-1]["composed_success"] != ""
+
+
+def test_level_policies_act_greedily_or_as_the_protocol_evaluates():
+    learner = make_learner("ours", "craft/make-stick", {"eval_every": 500, "eval_episodes": 2, "eval_epsilon": 1.0})
+    learner.learn(1_000)
+    env = gym.make(learner.world.env_id("make-stick"), **learner.config["env"])
+    observation, _ = env.reset(seed=0)
+    greedy, evaluated = learner.level_policies(env), learner.level_policies(env, evaluation=True)
+    assert set(greedy) == set(evaluated) == set(learner.agents) >= {"make-stick"}
+    assert len({greedy["make-stick"](observation) for _ in range(30)}) == 1
+    assert len({evaluated["make-stick"](observation) for _ in range(30)}) > 1  # epsilon 1: any allowed action
