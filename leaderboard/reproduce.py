@@ -132,7 +132,8 @@ def _measured(figure: dict[str, str], entry: dict[str, Any] | None) -> str:
         column = f"{figure['measure']}_to_threshold"
         if row[column] is None:
             return f"not reached in {board.format_count(row['budget'])} steps ({row['reached']}); final {name} {final}"
-        return f"{board.format_count(row[column])} {figure['measure']} (median, {row['reached']} seeds reached)"
+        reached = f"{board.format_count(row[column])} {figure['measure']} (median, {row['reached']} seeds reached)"
+        return f"{reached}; final {name} {final}"  # with some seeds short of it, the median alone flatters
     if figure["measure"] == "levels":
         return f"see the level curves below; final {name} {final}"
     return f"final {name} {final}"

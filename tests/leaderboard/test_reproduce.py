@@ -4,7 +4,7 @@ from pathlib import Path
 
 from ot_bench import records
 from ot_bench.cli import main
-from ot_bench.leaderboard import reproduce
+from ot_bench.leaderboard import board, reproduce
 from ot_bench.registry import resolve
 from ot_bench.sweep import grid
 
@@ -66,3 +66,11 @@ def test_a_learner_may_have_its_own_budget(tmp_path):
     cells, _ = grid(suite.task_ids, suite.learners, [0], suite.budget, tmp_path)
     assert [suite.budget_of(cell.learner) for cell in cells] == [1000, 500]
     assert reproduce.suites()["football"].budget_of("flat-dqn") < reproduce.suites()["football"].budget
+
+
+def test_a_figure_met_by_some_seeds_shows_the_final_metric_beside_the_median():
+    entry = records.load(board.ENTRIES / "stacking" / "stack-3" / "ours.json")
+    cell = reproduce._measured({"measure": "steps"}, entry)
+    summary = board.summary(entry)
+    assert f"(median, {summary['reached']} seeds reached); final success rate " in cell
+    assert board.format_interval(summary["final"], summary["final_low"], summary["final_high"]) in cell
