@@ -98,7 +98,7 @@ def main() -> None:
     args = parser.parse_args()
     seeds = EVALUATION_SEEDS[: args.worlds]
     for task in args.tasks:
-        stray = {i for recipe in RULES.recipes if (i := recipe.output) not in needed_items(task)}
+        stray = {recipe.output for recipe in RULES.recipes} - needed_items(task)
         runs = sorted(args.runs.glob(f"craft-{task}/ours/seed*/metrics.json"))
         if not runs:
             raise SystemExit(f"no finished ours runs of craft/{task} under {args.runs}")
