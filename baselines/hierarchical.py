@@ -183,8 +183,9 @@ class HierarchicalLearner(Learner):
         if key not in self._envs:
             env = OptionTemplateWrapper(self._make_env(node.task), self.task, level)
             if not self.top_down:  # fixed controllers (stacking's motions) are no task of the hierarchy: they stay
+                policies = self.level_policies(env.env)
                 for subtask in set(node.subtasks) & set(self.hierarchy.tasks):
-                    env.replace(subtask, compose(self.task, self.level_policies(env.env), env.env, node=subtask))
+                    env.replace(subtask, compose(self.task, policies, env.env, node=subtask))
             self._envs[key] = env
         return self._envs[key]
 
