@@ -5,7 +5,8 @@ to the task's threshold (median over the seeds that reached it, and how many
 did), the final metric (success rate; football: goal difference) and the area
 under the success curve, each as the interquartile mean over seeds with a 95%
 stratified bootstrap confidence interval.  Methods rank by the final metric's
-IQM, then by the area under the curve.
+IQM, then by the area under the curve; methods level on both (or on the final
+metric, where one has no curve) share a rank, as in 1, 2, 2, 4.
 """
 
 from __future__ import annotations
@@ -118,8 +119,23 @@ def table(all_records: Iterable[dict[str, Any]], task: str) -> pd.DataFrame:
     rows = [{**summary(record), "record": record} for record in all_records if record["task"] == task]
     frame = pd.DataFrame(rows, columns=[*(c for c in COLUMNS if c != "rank"), "record"])
     frame = frame.sort_values(["final", "auc"], ascending=False, na_position="last", kind="stable")
-    frame.insert(0, "rank", range(1, len(frame) + 1))
+    frame.insert(0, "rank", _ranks(list(zip(frame["final"], frame["auc"], strict=True))))
     return frame.reset_index(drop=True)
+
+
+def _ranks(scores: Sequence[tuple[float, float]]) -> list[int]:
+    """Competition ranks of (final, AUC) pairs sorted best first: a pair level with the one above it shares
+    its rank; an AUC that is missing (a policy has no learning curve) does not tell two methods apart."""
+    ranks: list[int] = []
+    for position, (final, auc) in enumerate(scores):
+        if position:
+            above_final, above_auc = scores[position - 1]
+            level_final = final == above_final or (missing(final) and missing(above_final))
+            if level_final and (auc == above_auc or missing(auc) or missing(above_auc)):
+                ranks.append(ranks[-1])
+                continue
+        ranks.append(position + 1)
+    return ranks
 
 
 def missing(value: Any) -> bool:

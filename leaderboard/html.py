@@ -83,7 +83,7 @@ def write_site(records: list[dict[str, Any]], folder: str | Path) -> Path:
         image = f"{PLOTS}/{plot_names[task]}"
         with atomic_write(folder / image, "wb") as f:
             _readable(f)
-            _plot(task, ranked, f)
+            _plot(task, ranked, list(frame["rank"]), f)
         sections.append(_section(task, frame, ranked, image))
     page = _page(tasks, sections)
     index = folder / "index.html"
@@ -124,7 +124,7 @@ form-action 'none'">
 <h1>ot-bench leaderboard</h1>
 <p>ot-bench {_e(__version__)} &middot; generated {_e(_generated())} &middot; {len(tasks)} task(s).
 Cells are the interquartile mean over seeds with its 95% stratified bootstrap confidence interval;
-methods rank by the final metric, then by the area under the success curve (AUC).
+methods rank by the final metric, then by the area under the success curve (AUC); methods level on both share a rank.
 Rows marked <span class="badge">yours</span> are your runs.</p>
 <ul>{contents}</ul>
 </header>
@@ -149,9 +149,9 @@ def _section(task: str, frame: pd.DataFrame, ranked: Sequence[dict[str, Any]], i
         "episodes to threshold", f"final {protocol.metric_name} IQM [95% CI]", "AUC IQM [95% CI]",
     ]  # fmt: skip
     rows = []
-    for row in frame.itertuples(index=False):
+    for position, row in enumerate(frame.itertuples(index=False), start=1):  # tied methods share a rank, not an id
         yours = row.source == board.YOURS
-        method = f'<a href="#{_anchor(task, row.rank)}">{_e(row.method)}</a>'
+        method = f'<a href="#{_anchor(task, position)}">{_e(row.method)}</a>'
         if yours:
             method += ' <span class="badge">yours</span>'
         cells = [
@@ -176,7 +176,10 @@ def _section(task: str, frame: pd.DataFrame, ranked: Sequence[dict[str, Any]], i
         + "\n</tbody>\n</table>"
     )
     alt = f"success rate along environment steps on {task}"
-    details = "\n".join(_details(task, rank, record) for rank, record in enumerate(ranked, start=1))
+    details = "\n".join(
+        _details(task, position, rank, record)
+        for position, (rank, record) in enumerate(zip(frame["rank"], ranked, strict=True), start=1)
+    )
     return f"""<section id="{_anchor(task)}">
 <h2>{_e(task)} <small>{_e(world.env_id(name))}</small></h2>
 {table}
@@ -187,7 +190,7 @@ dashed: trained policies' final success; dotted: the task's threshold.</figcapti
 </section>"""
 
 
-def _details(task: str, rank: int, record: dict[str, Any]) -> str:
+def _details(task: str, position: int, rank: int, record: dict[str, Any]) -> str:
     protocol = record["protocol"]
     settings = ", ".join(f"{_e(key)} {_e(value)}" for key, value in protocol.items() if key != "kind")
     code = record["code"]
@@ -225,7 +228,7 @@ def _details(task: str, rank: int, record: dict[str, Any]) -> str:
     )
     config = json.dumps(record["config"], indent=2, sort_keys=True)
     return (
-        f'<details id="{_anchor(task, rank)}"><summary>#{rank} {_e(record["method"])} '
+        f'<details id="{_anchor(task, position)}"><summary>#{rank} {_e(record["method"])} '
         f"({_e(record.get('source', board.YOURS))}, {_e(protocol['kind'])})</summary>\n"
         f"<dl>{listing}</dl>\n{runs}\n<p>config</p><pre>{_e(config)}</pre>\n</details>"
     )
@@ -245,8 +248,8 @@ def _slug(text: str) -> str:
     return "".join(c if c in SAFE else "-" for c in text)
 
 
-def _anchor(task: str, rank: int | None = None) -> str:
-    return f"task-{_slug(task)}" + ("" if rank is None else f"-{rank}")
+def _anchor(task: str, position: int | None = None) -> str:
+    return f"task-{_slug(task)}" + ("" if position is None else f"-{position}")
 
 
 def _plot_names(tasks: Sequence[str]) -> dict[str, str]:
@@ -299,7 +302,7 @@ def _label(rank: int, record: dict[str, Any]) -> str:
     return f"{rank}. {record['method']}{yours}".replace("$", r"\$")
 
 
-def _plot(task: str, ranked: Sequence[dict[str, Any]], file: Any) -> None:
+def _plot(task: str, ranked: Sequence[dict[str, Any]], ranks: Sequence[int], file: Any) -> None:
     world, _ = resolve(task)
     horizons = [
         max((_horizon(run, r["protocol"]) for run in r["runs"]), default=0)
@@ -311,8 +314,8 @@ def _plot(task: str, ranked: Sequence[dict[str, Any]], file: Any) -> None:
     grid = np.linspace(0, end, GRID_POINTS)
     figure = Figure(figsize=(8, 4.5), dpi=100)
     axes = figure.add_subplot()
-    for rank, (record, horizon) in enumerate(zip(ranked, horizons, strict=True), start=1):
-        colour = f"C{(rank - 1) % 10}"
+    for position, (rank, record, horizon) in enumerate(zip(ranks, ranked, horizons, strict=True)):
+        colour = f"C{position % 10}"
         if record["protocol"]["kind"] == "learning":
             # the line ends exactly at the record's last step; a run that ended before it (merged records' budgets
             # may differ) keeps its last success, as one that stopped once solved does

@@ -157,6 +157,25 @@ def test_the_html_ranks_as_the_board_does_and_details_follow_the_ranking(tmp_pat
     assert [summary.split(" ")[0] for summary in page.summaries] == ["#1", "#2", "#3", "#4", "#5", "#1"]
 
 
+def test_methods_level_on_the_final_metric_and_the_auc_share_a_rank_and_keep_their_own_details(tmp_path):
+    half = [[(5_000, 0.5)], [(5_000, 0.5)]]
+    tied = [
+        learner("stacking/stack-3", "first", [[(5_000, 1.0)]]),
+        learner("stacking/stack-3", "level-a", half),
+        learner("stacking/stack-3", "level-b", half),
+        learner("stacking/stack-3", "late", [[(9_000, 0.5)]]),  # the same final, a smaller AUC
+        policy("stacking/stack-3", "no-curve", [0.5]),  # no AUC: level with the learner above on the final
+        learner("stacking/stack-3", "last", [[(5_000, 0.0)]]),
+    ]
+    frame = board.table(tied, "stacking/stack-3")
+    assert list(frame["method"]) == ["first", "level-a", "level-b", "late", "no-curve", "last"]
+    assert list(frame["rank"]) == [1, 2, 2, 4, 4, 6]
+    text, page = parse(site.write_site(tied, tmp_path))
+    assert [summary.split(" ")[0] for summary in page.summaries] == ["#1", "#2", "#2", "#4", "#4", "#6"]
+    ids = [f'id="task-stacking-stack-3-{position}"' for position in range(1, 7)]
+    assert all(text.count(anchor) == 1 for anchor in ids)  # one details block each, though ranks repeat
+
+
 def test_a_hostile_record_is_shown_as_text(tmp_path):
     hostile = learner(
         "craft/get-gold",
