@@ -109,11 +109,12 @@ def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple
             if problems:
                 raise problems[0]
             runs = [run for record in found for run in record["runs"]]
-            finished = sum(run["status"] == "complete" for run in runs)
-            if len(found) != 1 or finished < suite.seeds:
-                waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished")
-                continue
             budget = suite.budget_of(learner)
+            # a run finished at a smaller budget (the suite's was raised since) is resumed by train, not submitted
+            finished = sum(run["status"] == "complete" and (run.get("budget") or 0) >= budget for run in runs)
+            if len(found) != 1 or finished < suite.seeds:
+                waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished at {budget:,} steps")
+                continue
             notes = f"ot-bench reproduce {suite.name}: {suite.seeds} seeds, {budget:,} steps each. {suite.cut}"
             written += [path for path, _ in board.submit(found, suite.entries or to, notes=notes)]
     return written, waiting

@@ -52,7 +52,15 @@ def test_unfinished_runs_are_not_submitted(tmp_path):
     suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 3, 1000, "cut")
     reproduce.train(reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 1000, "cut"), tmp_path / "runs")
     written, waiting = reproduce.submit(suite, tmp_path / "runs", tmp_path / "entries")
-    assert written == [] and waiting == ["craft/get-wood ours: 1 of 3 runs finished"]
+    assert written == [] and waiting == ["craft/get-wood ours: 1 of 3 runs finished at 1,000 steps"]
+
+
+def test_runs_finished_below_a_raised_budget_wait_for_it(tmp_path):
+    short = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 1000, "cut")
+    reproduce.train(short, tmp_path / "runs")
+    raised = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 2000, "cut")
+    written, waiting = reproduce.submit(raised, tmp_path / "runs", tmp_path / "entries")
+    assert written == [] and waiting == ["craft/get-wood ours: 0 of 1 runs finished at 2,000 steps"]
 
 
 def test_an_unknown_world_is_one_line_and_exit_code_2(capsys):
