@@ -63,9 +63,9 @@ img { max-width: 100%; }
 
 
 def plot_task(records: Sequence[dict[str, Any]], task: str, path: str | Path) -> None:
-    """The reward-curve plot of ``records`` on ``task``, in the order given, as a PNG file."""
+    """The reward-curve plot of ``records`` on ``task``, in the order given (numbered 1, 2, ...), as a PNG file."""
     with atomic_write(path, "wb") as f:
-        _plot(task, records, f)
+        _plot(task, records, range(1, len(records) + 1), f)
 
 
 def write_site(records: list[dict[str, Any]], folder: str | Path) -> Path:

@@ -425,8 +425,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     for name in suites if args.suite == "all" else (args.suite,):
         suite = suites[name]
         if not args.no_train:
+            own = "".join(f", {learner} {budget:,}" for learner, budget in suite.budgets)
             print(f"{name}: {', '.join(suite.learners)} on {', '.join(suite.task_ids)}, {suite.seeds} seeds, "
-                  f"{suite.budget:,} steps each, into {args.out}")  # fmt: skip
+                  f"{suite.budget:,} steps each{own}, into {args.out}")  # fmt: skip
             results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result)
             failed += sum(r.status == "failed" for r in results)
         written, waiting = reproduce.submit(suite, args.out, args.to)
