@@ -1,0 +1,135 @@
+"""What ours' learned football attack had to learn from, and what it chooses in the game.
+
+    python bench/football_attack.py [--runs runs/reproduce/football] [--tasks easy medium hard]
+
+Ours learns level 2 ("attack": charge, maintain possession or shoot) in the attack task's env, whose
+episodes start at the team's kickoff and end at a goal or when the ball is lost; level 1 then calls
+it in full games.  Per difficulty this prints:
+
+- the attack task as the learner meets it: goals in ATTACKS attacks from the kickoff, played by the
+  scripted attack (the seed's composition of the three templates) and by uniformly random choices
+  among them, and their mean length in steps;
+- where the scripted expert's goals come from in full games: for each goal, the steps since the
+  team won the ball and the ball's x (the opponents' goal is at x = 1) at that moment;
+- for each finished ``ours`` run under RUNS (``ot-bench reproduce football`` leaves them there,
+  checkpoints included), full games played by its composed agent (greedy, as evaluated): the
+  options its learned attack picks whenever the team has the ball, with the ball near the
+  opponents' goal (x > 0.75) and elsewhere, and the score.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from collections.abc import Callable
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from ot_bench.baselines import LEARNERS
+from ot_bench.envs.football.expert import FootballExpert
+from ot_bench.envs.football.team import FootballTeamEnv, task_name
+from ot_bench.envs.football.templates import ATTACK_PHASES
+from ot_bench.registry import resolve
+from ot_bench.wrappers import OptionTemplateWrapper
+
+NEAR_GOAL = 0.75
+
+
+def attacks_from_kickoff(difficulty: str, choose: Callable[[OptionTemplateWrapper], int], attacks: int) -> str:
+    """Goals and mean length of ``attacks`` attack-task episodes, each option chosen by ``choose``."""
+    attack = task_name(difficulty, "attack")
+    world, _ = resolve(f"football/{difficulty}")
+    env = OptionTemplateWrapper(gym.make(world.env_id(attack)), f"football/{difficulty}", 2)
+    goals, steps = 0, 0
+    env.reset(seed=0)
+    for episode in range(attacks):
+        if episode:
+            env.reset()
+        done, info = False, {}
+        while not done:
+            _, _, terminated, truncated, info = env.step(choose(env))
+            steps += info["duration"]
+            done = terminated or truncated or bool(info.get("is_success"))
+        goals += bool(info.get("is_success"))
+    return f"{goals}/{attacks} goals, {steps / attacks:.0f} steps an attack"
+
+
+def expert_goals(difficulty: str, games: int) -> list[tuple[int, float]]:
+    """(steps since the team won the ball, ball x then) for each goal of the scripted expert in ``games`` games."""
+    goals = []
+    for seed in range(games):
+        env = FootballTeamEnv(difficulty)
+        env.reset(seed=seed)
+        expert, had_ball, won_at, won_x, scored = FootballExpert(env), True, 0, 0.0, 0
+        terminated = False
+        while not terminated:
+            if env.in_possession() and not had_ball:
+                won_at, won_x = env.game.steps, float(env.game.ball[0])
+            had_ball = env.in_possession()
+            _, _, terminated, _, info = env.step(expert.act())
+            if info["score"][0] > scored:
+                scored = info["score"][0]
+                goals.append((env.game.steps - won_at, won_x))
+    return goals
+
+
+def attack_choices(checkpoint: Path, games: int) -> tuple[Counter, Counter, list[tuple[int, int]]]:
+    """The learned attack's picks with the ball near the opponents' goal and elsewhere, in ``games`` full games
+    of the run's composed agent, and their scores."""
+    learner = LEARNERS["ours"].load(checkpoint)
+    root = learner.hierarchy.root
+    env = gym.make(learner.world.env_id(root), **learner.config["env"])
+    attack = learner.level_policies(env)[learner.hierarchy.node(root).subtasks[0]]
+    agent, world = learner.policy(env), env.unwrapped
+    near, elsewhere, scores = Counter(), Counter(), []
+    for seed in range(games):
+        observation, _ = env.reset(seed=seed)
+        done, info = False, {}
+        while not done:
+            if world.in_possession():
+                picks = near if world.game.ball[0] > NEAR_GOAL else elsewhere
+                picks[ATTACK_PHASES[attack(observation)]] += 1
+            observation, _, terminated, truncated, info = env.step(agent.act(observation))
+            done = terminated or truncated
+        scores.append(tuple(info["score"]))
+    return near, elsewhere, scores
+
+
+def shares(picks: Counter) -> str:
+    total = sum(picks.values())
+    return ", ".join(f"{name} {count}/{total}" for name, count in picks.most_common()) or "never had the ball"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=Path, default=Path("runs/reproduce/football"), help="the football suite's runs")
+    parser.add_argument("--tasks", nargs="+", default=["easy", "medium", "hard"], choices=["easy", "medium", "hard"])
+    parser.add_argument("--attacks", type=int, default=60, help="attack-task episodes per chooser")
+    parser.add_argument("--games", type=int, default=2, help="full games per agent")
+    args = parser.parse_args()
+    rng = np.random.default_rng(0)
+
+    def scripted(env: OptionTemplateWrapper) -> int:
+        return FootballExpert(env).act()
+
+    def uniform(env: OptionTemplateWrapper) -> int:
+        return int(rng.integers(env.action_space.n))
+
+    for difficulty in args.tasks:
+        print(f"football/{difficulty}")
+        for name, choose in (("scripted attack", scripted), ("random options", uniform)):
+            figures = attacks_from_kickoff(difficulty, choose, args.attacks)
+            print(f"  attack task from the kickoff, {name + ':':<16} {figures}")
+        goals = expert_goals(difficulty, args.games)
+        listed = ", ".join(f"{steps} steps after winning it at x {x:.2f}" for steps, x in goals) or "none"
+        print(f"  scripted expert, {args.games} games, {len(goals)} goals: {listed}")
+        for metrics in sorted(args.runs.glob(f"football-{difficulty}/ours/seed*/metrics.json")):
+            near, elsewhere, scores = attack_choices(metrics.parent / "checkpoint", args.games)
+            print(f"  ours {metrics.parent.name}: scores {', '.join(f'{a}-{b}' for a, b in scores)}; its attack picks, "
+                  f"x > {NEAR_GOAL}: {shares(near)}; elsewhere: {shares(elsewhere)}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
