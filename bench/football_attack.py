@@ -1,18 +1,18 @@
-"""What ours' learned football attack had to learn from, and what it chooses in the game.
+"""What the learned football attack (ours', ovi's) had to learn from, and what it chooses in the game.
 
     python bench/football_attack.py [--runs runs/reproduce/football] [--tasks easy medium hard]
 
-Ours learns level 2 ("attack": charge, maintain possession or shoot) in the attack task's env, whose
-episodes start at the team's kickoff and end at a goal or when the ball is lost; level 1 then calls
-it in full games.  Per difficulty this prints:
+Ours and the bottom-up baseline (ovi) learn level 2 ("attack": charge, maintain possession or shoot)
+in the attack task's env, whose episodes start at the team's kickoff and end at a goal or when the
+ball is lost; level 1 calls it in full games.  Per difficulty this prints:
 
 - the attack task as the learner meets it: goals in ATTACKS attacks from the kickoff, played by the
   scripted attack (the seed's composition of the three templates) and by uniformly random choices
   among them, and their mean length in steps;
 - where the scripted expert's goals come from in full games: for each goal, the steps since the
   team won the ball and the ball's x (the opponents' goal is at x = 1) at that moment;
-- for each finished ``ours`` run under RUNS (``ot-bench reproduce football`` leaves them there,
-  checkpoints included), full games played by its composed agent (greedy, as evaluated): the
+- for each finished ``ours`` and ``ovi`` run under RUNS (``ot-bench reproduce football`` leaves them
+  there, checkpoints included), full games played by its composed agent (greedy, as evaluated): the
   options its learned attack picks whenever the team has the ball, with the ball near the
   opponents' goal (x > 0.75) and elsewhere, and the score.
 """
@@ -75,10 +75,10 @@ def expert_goals(difficulty: str, games: int) -> list[tuple[int, float]]:
     return goals
 
 
-def attack_choices(checkpoint: Path, games: int) -> tuple[Counter, Counter, list[tuple[int, int]]]:
+def attack_choices(learner_name: str, checkpoint: Path, games: int) -> tuple[Counter, Counter, list[tuple[int, int]]]:
     """The learned attack's picks with the ball near the opponents' goal and elsewhere, in ``games`` full games
     of the run's composed agent, and their scores."""
-    learner = LEARNERS["ours"].load(checkpoint)
+    learner = LEARNERS[learner_name].load(checkpoint)
     root = learner.hierarchy.root
     env = gym.make(learner.world.env_id(root), **learner.config["env"])
     attack = learner.level_policies(env)[learner.hierarchy.node(root).subtasks[0]]
@@ -125,10 +125,12 @@ def main() -> None:
         goals = expert_goals(difficulty, args.games)
         listed = ", ".join(f"{steps} steps after winning it at x {x:.2f}" for steps, x in goals) or "none"
         print(f"  scripted expert, {args.games} games, {len(goals)} goals: {listed}")
-        for metrics in sorted(args.runs.glob(f"football-{difficulty}/ours/seed*/metrics.json")):
-            near, elsewhere, scores = attack_choices(metrics.parent / "checkpoint", args.games)
-            print(f"  ours {metrics.parent.name}: scores {', '.join(f'{a}-{b}' for a, b in scores)}; its attack picks, "
-                  f"x > {NEAR_GOAL}: {shares(near)}; elsewhere: {shares(elsewhere)}")  # fmt: skip
+        for learner in ("ours", "ovi"):
+            for metrics in sorted(args.runs.glob(f"football-{difficulty}/{learner}/seed*/metrics.json")):
+                near, elsewhere, scores = attack_choices(learner, metrics.parent / "checkpoint", args.games)
+                played = ", ".join(f"{ours}-{theirs}" for ours, theirs in scores)
+                print(f"  {learner} {metrics.parent.name}: scores {played}; its attack picks, "
+                      f"x > {NEAR_GOAL}: {shares(near)}; elsewhere: {shares(elsewhere)}")  # fmt: skip
 
 
 if __name__ == "__main__":
