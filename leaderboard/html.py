@@ -217,7 +217,7 @@ def _details(task: str, position: int, rank: int, record: dict[str, Any]) -> str
         f'<td class="number">{_number(run["final"].get("return"))}</td>'
         f"<td><code>{_e(run['commit'])}</code></td>"
         f"<td>{_e(_hardware(run['hardware']))}</td><td>{_e(run['date'])}</td>"
-        f'<td class="number">{_number(run["runtime_s"], 1)}</td>'
+        f'<td class="number">{_runtime(run)}</td>'
         "</tr>"
         for run in record["runs"]
     )
@@ -238,6 +238,13 @@ def _hardware(hardware: Any) -> str:
     if isinstance(hardware, dict):
         return ", ".join(f"{key} {value}" for key, value in sorted(hardware.items(), key=lambda kv: str(kv[0])))
     return str(hardware)
+
+
+def _runtime(run: dict[str, Any]) -> str:
+    covered = run.get("runtime_steps")
+    return _number(run["runtime_s"], 1) + (
+        f" (its last {board.format_count(covered)} steps)" if covered is not None else ""
+    )
 
 
 def _number(value: Any, digits: int = 2) -> str:

@@ -263,26 +263,40 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{world.name}-{task}" / args.learner / f"seed{args.seed}"
     config = {"task": args.task, "learner": args.learner, "seed": args.seed, "hyperparameters": learner.config}
     run = RunDirectory.create(out, config, resume=args.resume)
+    kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume and run.checkpoint.exists():
         learner = LEARNERS[args.learner].load(run.checkpoint)
+        kept = run.timing()
     bar = tqdm(total=args.budget, initial=min(learner.env_steps, args.budget), unit="step", dynamic_ncols=True)
+    started = time.perf_counter()
+    steps_before = learner.env_steps
+
+    def save() -> tuple[float, int]:
+        run.write_curve(learner.curve, learner.curve_columns)
+        learner.save(run.checkpoint)
+        timing = (
+            kept["wall_clock_s"] + time.perf_counter() - started,
+            kept["timed_steps"] + learner.env_steps - steps_before,
+        )
+        run.write_timing(*timing)
+        return timing
 
     def on_evaluation(learner: object, point: dict) -> None:
         bar.update(min(point["env_steps"], args.budget) - bar.n)
         shown = ("episodes", "level", "task", "success", "mean_return")
         bar.set_postfix({key: point[key] for key in shown if key in point})
-        run.write_curve(learner.curve, learner.curve_columns)
-        learner.save(run.checkpoint)
+        save()
 
-    started = time.perf_counter()
-    steps_before = learner.env_steps
     learner.learn(args.budget, on_evaluation)
     bar.close()
-    elapsed = time.perf_counter() - started
-    learner.save(run.checkpoint)
-    run.write_curve(learner.curve, learner.curve_columns)
-    metrics = {**learner.metrics(), "budget": args.budget, "wall_clock_s": round(elapsed, 1)}
-    metrics["steps_per_s"] = round((learner.env_steps - steps_before) / max(elapsed, 1e-9), 1)
+    elapsed, timed_steps = save()
+    metrics = {
+        **learner.metrics(),
+        "budget": args.budget,
+        "wall_clock_s": round(elapsed, 1),
+        "timed_steps": timed_steps,
+    }
+    metrics["steps_per_s"] = round(timed_steps / max(elapsed, 1e-9), 1)
     run.write_metrics(metrics)
     levels = f"{metrics['levels_learned']}/{metrics['levels']} levels learned, " if "levels" in metrics else ""
     print(

@@ -204,6 +204,10 @@ def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
     }
     if levels:
         run["levels"] = levels
+    timed_steps = run_dir.timing()["timed_steps"]
+    # Older runs give this as their rate times their time, both rounded: within 1% is all of it.
+    if metrics and timed_steps < 0.99 * metrics["env_steps"]:
+        run["runtime_steps"] = timed_steps
     record["runs"] = [finish_run(run, record["protocol"])]
     return validate(record, run_dir.path)
 

@@ -2,8 +2,10 @@
 
 ``config.json`` (task, learner, every hyperparameter, seed, suite version,
 git commit, hardware), ``curve.csv`` (one row per evaluation), ``metrics.json``
-(the final figures) and ``checkpoint/`` (what resuming needs).  Every file is
-replaced atomically, so an interrupted run leaves the last complete state.
+(the final figures), ``checkpoint/`` (what resuming needs) and ``timing.json``
+(the training time the checkpoint cost, so a resumed run's runtime covers all
+of it).  Every file is replaced atomically, so an interrupted run leaves the
+last complete state.
 """
 
 from __future__ import annotations
@@ -105,3 +107,21 @@ class RunDirectory:
 
     def write_metrics(self, metrics: dict[str, Any]) -> None:
         write_json(self.path / "metrics.json", metrics)
+
+    def timing(self) -> dict[str, float]:
+        """The training time kept so far: ``wall_clock_s`` and the ``timed_steps`` it covers.
+
+        Runs that ot-bench 0.1.0 trained before it kept ``timing.json`` carry their
+        last segment's time in ``metrics.json`` only; a resume counts from there,
+        and the steps before it stay untimed.
+        """
+        for name in ("timing.json", "metrics.json"):
+            file = self.path / name
+            if file.exists():
+                kept = json.loads(file.read_text())
+                timed = kept.get("timed_steps", round(kept.get("steps_per_s", 0.0) * kept.get("wall_clock_s", 0.0)))
+                return {"wall_clock_s": kept.get("wall_clock_s", 0.0), "timed_steps": timed}
+        return {"wall_clock_s": 0.0, "timed_steps": 0}
+
+    def write_timing(self, wall_clock_s: float, timed_steps: int) -> None:
+        write_json(self.path / "timing.json", {"wall_clock_s": round(wall_clock_s, 1), "timed_steps": timed_steps})

@@ -65,6 +65,20 @@ def test_a_run_directory_is_a_valid_learning_record(runs):
     assert 0.0 <= run["auc"] <= 1.0
 
 
+def test_a_runtime_that_covers_part_of_the_run_says_how_many_steps(runs, tmp_path):
+    assert "runtime_steps" not in records.from_run_directory(runs["craft/get-wood", 0])["runs"][0]
+    # A run resumed before ot-bench kept its time: metrics.json timed only the last half, and no timing.json.
+    run = copy_run(runs["craft/get-wood", 0], tmp_path / "run")
+    (run / "timing.json").unlink()
+    metrics = json.loads((run / "metrics.json").read_text())
+    del metrics["timed_steps"]
+    metrics["steps_per_s"] = metrics["env_steps"] / 2 / metrics["wall_clock_s"]
+    (run / "metrics.json").write_text(json.dumps(metrics))
+    (figures,) = records.from_run_directory(run)["runs"]
+    assert figures["runtime_s"] == metrics["wall_clock_s"]
+    assert figures["runtime_steps"] == round(metrics["env_steps"] / 2)
+
+
 def test_a_one_level_run_has_the_task_curve_in_order_with_its_figures(runs):
     record = records.from_run_directory(runs["craft/get-wood", 0])
     assert record["task"] == "craft/get-wood" and record["env_id"] == "ot_bench/Craft-GetWood-v0"

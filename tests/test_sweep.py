@@ -43,11 +43,18 @@ def test_a_finished_run_is_skipped_and_a_larger_budget_resumes_it(tmp_path, conf
     assert json.loads((tmp_path / "run" / "metrics.json").read_text())["env_steps"] >= 2000
 
 
-def test_an_interrupted_run_resumes(tmp_path, config):
+def test_an_interrupted_run_resumes_and_its_time_counts_every_segment(tmp_path, config):
     cell = Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "run", config)
     run_cell(cell)
+    first = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert first["timed_steps"] == first["env_steps"]
     (tmp_path / "run" / "metrics.json").unlink()  # as if killed before the end
     assert cell.state() == "resume" and run_cell(cell).status == "trained"
+    longer = Cell("craft/get-wood", "ours", 0, 2000, tmp_path / "run", config)
+    assert run_cell(longer).status == "trained"
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["timed_steps"] == metrics["env_steps"] >= 2000
+    assert metrics["wall_clock_s"] >= first["wall_clock_s"]
 
 
 def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, config):

@@ -203,6 +203,13 @@ def test_a_hostile_record_is_shown_as_text(tmp_path):
     assert (tmp_path / "plots" / "craft-get-gold.png").read_bytes().startswith(PNG)
 
 
+def test_a_runtime_that_covers_part_of_a_run_says_so(tmp_path):
+    partly_timed = learner("stacking/stack-3", "resumed", [[(5_000, 0.5)], [(5_000, 0.5)]])
+    partly_timed["runs"][1]["runtime_steps"] = 4_000
+    text, _ = parse(site.write_site([partly_timed], tmp_path))
+    assert text.count("12.5</td>") == 1 and "12.5 (its last 4,000 steps)" in text
+
+
 def test_policy_records_alone_or_with_learners_are_plotted(tmp_path):
     only_policies = [policy("stacking/stack-3", "expert", [1.0, 0.95]), policy("stacking/stack-3", "random", [0.0])]
     index = site.write_site(only_policies + board_records()[:1], tmp_path)
