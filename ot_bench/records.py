@@ -151,7 +151,7 @@ def add_runs(record: dict[str, Any], runs: Iterable[dict[str, Any]]) -> dict[str
 
 def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
     """The record of one ``ot-bench train`` run directory (one run)."""
-    from .runs import RunDirectory
+    from .runs import RunDirectory, timed_steps
 
     run_dir = RunDirectory(Path(path))
     config = _read_json(run_dir.path / "config.json", CONFIG_FIELDS)
@@ -204,10 +204,9 @@ def from_run_directory(path: str | os.PathLike) -> dict[str, Any]:
     }
     if levels:
         run["levels"] = levels
-    timed_steps = run_dir.timing()["timed_steps"]
-    # Older runs give this as their rate times their time, both rounded: within 1% is all of it.
-    if metrics and timed_steps < 0.99 * metrics["env_steps"]:
-        run["runtime_steps"] = timed_steps
+    # Older runs give the timed steps as their rate times their time, both rounded: within 1% is all of them.
+    if metrics and timed_steps(metrics) < 0.99 * metrics["env_steps"]:
+        run["runtime_steps"] = timed_steps(metrics)
     record["runs"] = [finish_run(run, record["protocol"])]
     return validate(record, run_dir.path)
 

@@ -59,6 +59,12 @@ def provenance() -> dict[str, Any]:
     }
 
 
+def timed_steps(figures: dict[str, Any]) -> int:
+    """The training steps that ``figures["wall_clock_s"]`` covers (``timing.json``'s or ``metrics.json``'s);
+    metrics written before ot-bench kept ``timed_steps`` give it as their rate times their time."""
+    return figures.get("timed_steps", round(figures.get("steps_per_s", 0.0) * figures.get("wall_clock_s", 0.0)))
+
+
 class RunDirectory:
     """One run's folder.  :meth:`create` starts one; with ``resume`` it reopens an existing one."""
 
@@ -119,8 +125,7 @@ class RunDirectory:
             file = self.path / name
             if file.exists():
                 kept = json.loads(file.read_text())
-                timed = kept.get("timed_steps", round(kept.get("steps_per_s", 0.0) * kept.get("wall_clock_s", 0.0)))
-                return {"wall_clock_s": kept.get("wall_clock_s", 0.0), "timed_steps": timed}
+                return {"wall_clock_s": kept.get("wall_clock_s", 0.0), "timed_steps": timed_steps(kept)}
         return {"wall_clock_s": 0.0, "timed_steps": 0}
 
     def write_timing(self, wall_clock_s: float, timed_steps: int) -> None:
