@@ -23,6 +23,7 @@ from typing import Any
 import gymnasium as gym
 
 from .data import load_toml
+from .rollout import ActorFor, Episode, Step, rollout
 
 # World seeds no training run uses: training episodes are seeded from the run's seed, below 2**31.
 EVALUATION_SEEDS: tuple[int, ...] = tuple(range(2**31, 2**31 + 100))
@@ -71,30 +72,30 @@ class Score:
         return asdict(self)
 
 
-def _episode(policy: Callable[[Any], Any], env: gym.Env, seed: int, tally: dict[str, Any]) -> None:
-    """One episode into ``tally`` (return so far and steps are there even when the episode is cut short).
+class PerEpisode:
+    """An agent built afresh for each episode: ``factory(episode, env)`` (an exploration generator per episode,
+    say, so that the episodes' scores do not depend on how many play at once)."""
 
-    An episode succeeds when its last step's ``info["is_success"]`` is true;
-    goal-conditioned worlds, which never terminate, stop at the first success.
-    """
-    observation, info = env.reset(seed=seed)
-    terminated = truncated = False
-    while not (terminated or truncated or info.get("is_success")):
-        observation, reward, terminated, truncated, info = env.step(policy(observation))
-        tally["return"] += float(reward)
-        tally["steps"] = env.unwrapped.elapsed_steps
-    tally["success"] = bool(info.get("is_success"))
+    def __init__(self, factory: ActorFor) -> None:
+        self.factory = factory
 
 
-def evaluate(policy: Callable[[Any], Any], env: gym.Env, seeds: Sequence[int] = EVALUATION_SEEDS) -> Score:
-    """Play one episode per seed with ``policy`` (observation -> action) and score them; errors propagate."""
-    tallies = []
-    for seed in seeds:
-        tally = {"status": "ok", "return": 0.0, "steps": 0, "success": False}
-        _episode(policy, env, seed, tally)
-        tallies.append(tally)
+def evaluate(agent: Any, envs: gym.Env | Sequence[gym.Env], seeds: Sequence[int] = EVALUATION_SEEDS) -> Score:
+    """Play one episode per seed and score them, on ``envs`` at once (see :func:`~ot_bench.rollout.rollout`);
+    errors propagate.  ``agent``: a policy (observation -> action, or ``act``, or ``next_action``) that plays
+    every episode, or :class:`PerEpisode`."""
+    envs = [envs] if isinstance(envs, gym.Env) else list(envs)
+    actor_for = agent.factory if isinstance(agent, PerEpisode) else (lambda episode, env: agent)
+    tallies = [_tally(episode) for episode in rollout(envs, actor_for, seeds)]
     score = summarize(tallies)
     return Score(score["episodes"], score["success"], score["return"], score["steps"])
+
+
+def _tally(episode: Episode, status: str = "ok") -> dict[str, Any]:
+    return {
+        "seed": episode.seed, "status": status, "success": episode.success, "return": episode.total,
+        "steps": episode.steps,
+    }  # fmt: skip
 
 
 class EpisodeTimeout(Exception):
@@ -126,19 +127,28 @@ def _time_limit(seconds: float | None) -> Iterator[None]:
 def play(policy: Callable[[Any], Any], env: gym.Env, seed: int, timeout: float | None = None) -> dict[str, Any]:
     """One scored episode of an untrusted agent: ``status`` is ``ok``, ``crashed`` (the agent or the env raised
     on its action: ``error`` says what) or ``timeout``; an episode that did not end is no success."""
-    tally: dict[str, Any] = {"seed": seed, "status": "ok", "success": False, "return": 0.0, "steps": 0}
+    current = Episode(0, seed, 0)
+
+    def track(step: Step) -> None:
+        nonlocal current
+        current = step.episode
+
     started = time.perf_counter()
+    status, error = "ok", ""
     try:
         with _time_limit(timeout):
-            _episode(policy, env, seed, tally)
+            current = next(rollout([env], lambda episode, env: policy, [seed], on_step=track))
         if timeout is not None and time.perf_counter() - started > timeout:
             raise EpisodeTimeout(f"episode ran past its {timeout:g} s limit")
-    except EpisodeTimeout as error:
-        tally.update(status="timeout", success=False, error=str(error))
-    except Exception as error:  # the agent's failure is a result, not the end of the evaluation
-        last = traceback.extract_tb(error.__traceback__)[-1]
+    except EpisodeTimeout as reason:
+        status, error = "timeout", str(reason)
+    except Exception as reason:  # the agent's failure is a result, not the end of the evaluation
+        last = traceback.extract_tb(reason.__traceback__)[-1]
         where = f" ({last.filename.rsplit('/', 1)[-1]}:{last.lineno})"
-        tally.update(status="crashed", success=False, error=f"{type(error).__name__}: {error}{where}")
+        status, error = "crashed", f"{type(reason).__name__}: {reason}{where}"
+    tally = _tally(current, status)
+    if status != "ok":
+        tally.update(success=False, error=error)
     return tally
 
 

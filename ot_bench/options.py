@@ -4,8 +4,11 @@ An option is a primitive action, an *option template* (a stand-in for a
 subtask not learned yet) or a *learned option* (a policy that replaced a
 template).  Each one runs as a generator: it yields what to do next, a
 primitive action or a :class:`Grant`, and receives the observation after each
-step, until it ends.  One driver (:func:`run_option`) executes any of them, so
-a learned policy drops in wherever a template stood.
+step, until it ends.  A learned option asks its policy for each choice by
+yielding a :class:`Choice` (answered with the choice's index), so that a driver
+playing many worlds at once can answer all of their choices in one batch
+(:func:`decide`).  One driver (:func:`run_option`) executes any of them, so a
+learned policy drops in wherever a template stood.
 
 Options read the true state through the *world*: the unwrapped environment
 (``env.unwrapped``).  A world used with options provides:
@@ -20,9 +23,9 @@ Options read the true state through the *world*: the unwrapped environment
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Generator, Hashable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import gymnasium as gym
 
@@ -33,6 +36,62 @@ Execution = Generator[Any, Any, None]  # yields actions or Grants, receives obse
 
 def always(world: Any) -> bool:
     return True
+
+
+class BatchPolicy(Protocol):
+    """A policy that answers many worlds' choices together (one forward pass for all of them).
+
+    Policies with the same ``batch_key`` (one network, each with its own
+    exploration generator, say) are answered in one call of
+    ``choose_many`` on any one of them.
+    """
+
+    batch_key: Hashable
+
+    def __call__(self, observation: Any) -> int: ...
+
+    def choose_many(self, choices: Sequence[Choice]) -> list[int]:
+        """The index chosen for each of ``choices`` (each names its own policy, observation and world)."""
+        ...
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A command: a learned option asks ``policy`` which of its choices to run next, in ``world``.
+
+    The driver answers it with the choice's index (see :func:`decide`).
+    """
+
+    policy: Policy
+    observation: Any
+    world: Any
+
+
+def decide(choices: Sequence[Choice]) -> list[int]:
+    """The answer to each of ``choices``: those whose policies share a ``batch_key`` in one ``choose_many`` call,
+    in the order given (so the answers do not depend on how many worlds are played at once); a plain
+    callable policy is called on its observation."""
+    answers: list[int | None] = [None] * len(choices)
+    groups: dict[Hashable, list[int]] = {}
+    for index, choice in enumerate(choices):
+        key = getattr(choice.policy, "batch_key", None)
+        if key is None:
+            answers[index] = int(choice.policy(choice.observation))
+        else:
+            groups.setdefault(key, []).append(index)
+    for indices in groups.values():
+        batch = [choices[i] for i in indices]
+        for i, answer in zip(indices, batch[0].policy.choose_many(batch), strict=True):
+            answers[i] = int(answer)
+    return answers  # type: ignore[return-value]
+
+
+def answered(execution: Execution, command: Any) -> Any:
+    """The next command of ``execution`` that is no :class:`Choice`: each choice asked for on the way is answered
+    at once (a driver of one world)."""
+    while isinstance(command, Choice):
+        command = execution.send(decide([command])[0])
+    return command
 
 
 @dataclass(frozen=True)
@@ -121,7 +180,8 @@ class LearnedOption(OptionTemplate):
     """A learned policy in a template's place: it picks among ``choices`` until the termination or the timeout.
 
     A chosen sub-option runs to its own end before the policy chooses again, so
-    the timeout is checked between choices.
+    the timeout is checked between choices.  Each choice is a :class:`Choice`
+    yielded to the driver; a sub-option's choices pass through, as its steps do.
     """
 
     policy: Policy
@@ -130,13 +190,16 @@ class LearnedOption(OptionTemplate):
     def execute(self, world: Any, observation: Any) -> Execution:
         elapsed = 0
         while elapsed < self.timeout:
-            execution, _ = start(self.choices[int(self.policy(observation))], world, observation)
+            index = yield Choice(self.policy, observation, world)
+            execution, _ = start(self.choices[int(index)], world, observation)
             try:
                 command = next(execution)
                 while True:
-                    observation = yield command
-                    elapsed += 1
-                    command = execution.send(observation)
+                    reply = yield command
+                    if not isinstance(command, Choice):  # a primitive step (or a grant) was taken
+                        elapsed += 1
+                        observation = reply
+                    command = execution.send(reply)
             except StopIteration:
                 pass
             if self.termination(world):
@@ -180,7 +243,7 @@ def run_option(option: Option, env: gym.Env, observation: Any) -> OptionResult:
     terminated = truncated = False
     info: dict = {}
     try:
-        command = next(execution)
+        command = answered(execution, next(execution))
         while True:
             if isinstance(command, Grant):
                 observation, r, terminated, truncated, info = world.instant_step(command.outcome)
@@ -190,7 +253,7 @@ def run_option(option: Option, env: gym.Env, observation: Any) -> OptionResult:
             duration += 1
             if terminated or truncated:
                 break
-            command = execution.send(observation)
+            command = answered(execution, execution.send(observation))
     except StopIteration:
         pass
     finally:

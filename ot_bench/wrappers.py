@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Generator, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .hierarchy import Hierarchy, Node
-from .options import Grant, LearnedOption, Option, Policy, Primitive, run_option
+from .options import Choice, Grant, LearnedOption, Option, Policy, Primitive, decide, run_option
 from .registry import resolve
 from .validation import discrete_action
 
@@ -141,22 +141,39 @@ class OptionPolicy:
         self._execution = None
 
     def act(self, observation: Any) -> Any:
-        if self._execution is None or self.world.elapsed_steps == 0:
-            return self._start(observation)
+        """The next primitive action, every choice on the way answered at once."""
+        steps = self.next_action(observation)
         try:
-            return self._checked(self._execution.send(observation))
-        except StopIteration:
-            return self._start(observation)
+            choice = next(steps)
+            while True:
+                choice = steps.send(decide([choice])[0])
+        except StopIteration as result:
+            return result.value
+
+    def next_action(self, observation: Any) -> Generator[Choice, int, Any]:
+        """The next primitive action, as a generator that yields each :class:`Choice` the option asks on the way
+        (to be answered with the chosen index) and returns the action: drivers of many worlds batch the choices."""
+        restart = self._execution is None or self.world.elapsed_steps == 0
+        while True:
+            try:
+                if restart:
+                    self._execution = self.option.execute(self.world, observation)
+                    command = next(self._execution)
+                else:
+                    command = self._execution.send(observation)
+                while isinstance(command, Choice):
+                    command = self._execution.send((yield command))
+                return self._checked(command)
+            except StopIteration:
+                if restart:
+                    raise RuntimeError(f"option {self.option.name!r} ended without taking a step") from None
+                restart = True
 
     def predict(
         self, observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = True
     ) -> tuple[Any, None]:
         """stable-baselines3's signature, for tools that expect it."""
         return self.act(observation), None
-
-    def _start(self, observation: Any) -> Any:
-        self._execution = self.option.execute(self.world, observation)
-        return self._checked(next(self._execution))
 
     def _checked(self, command: Any) -> Any:
         if isinstance(command, Grant) and command.outcome is None and hasattr(self.world, "idle_action"):

@@ -1,0 +1,170 @@
+"""The one episode loop: agents play episodes on one env or on many at once.
+
+Evaluation, ``ot-bench demo``, the reference learners' training and the bench
+scripts all play through :func:`rollout`.  Given several envs it steps them
+together: in each round every running episode's agent is asked for its next
+action, the :class:`~ot_bench.options.Choice` s that learned options ask on the
+way are answered together (one forward pass per network, see
+:func:`~ot_bench.options.decide`), then each env takes its step.  Episode ``k``
+always gets the ``k``-th seed and the ``k``-th agent, so a fixed list of seeds
+gives the same episodes however many envs play them.
+
+An episode ends when the env terminates or truncates, or at its first
+success (``info["is_success"]``: goal-conditioned worlds never terminate), or
+at ``max_steps`` primitive steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import gymnasium as gym
+
+from .options import Choice, decide
+
+# (the episode starting, the env it starts on) -> its agent: an object with ``next_action(observation)`` (a generator
+# yielding Choices and returning the action, as OptionPolicy has), with ``act(observation)``, or a callable.
+ActorFor = Callable[["Episode", gym.Env], Any]
+
+
+@dataclass
+class Episode:
+    """One episode's tally, kept up to date while it runs."""
+
+    number: int  # episodes started before it in this rollout
+    seed: int | None
+    env: int  # the index of the env that plays it
+    total: float = 0.0  # the undiscounted return
+    steps: int = 0  # primitive steps (the world's elapsed_steps)
+    decisions: int = 0  # env.step calls (an option-template env's step runs a whole option)
+    success: bool = False
+    terminated: bool = False
+    truncated: bool = False
+    stopped: bool = False  # cut short at max_steps
+    info: dict = field(default_factory=dict)  # the last step's (or the reset's)
+
+    @property
+    def over(self) -> bool:
+        return self.terminated or self.truncated or self.success or self.stopped
+
+
+class Step(NamedTuple):
+    """One env step, as ``on_step`` sees it."""
+
+    observation: Any
+    action: Any
+    reward: float
+    next_observation: Any
+    terminated: bool
+    truncated: bool
+    info: dict
+    episode: Episode
+
+
+class Chooser:
+    """The agent of an option-template env: each action is one choice of ``policy`` in ``env``'s world."""
+
+    def __init__(self, policy: Callable[[Any], int], env: gym.Env) -> None:
+        self.policy, self.world = policy, env.unwrapped
+
+    def next_action(self, observation: Any) -> Generator[Choice, int, int]:
+        return int((yield Choice(self.policy, observation, self.world)))
+
+
+def rollout(
+    envs: Sequence[gym.Env],
+    actor_for: ActorFor,
+    seeds: Iterable[int | None],
+    on_step: Callable[[Step], None] | None = None,
+    max_steps: int | None = None,
+) -> Iterator[Episode]:
+    """Play one episode per seed of ``seeds`` on ``envs``, all of them at once; yield each episode as it ends.
+
+    ``seeds`` may be lazy (a generator): an env asks for the next seed when its
+    episode ends (in env order), and no new episode starts once the seeds run out,
+    so a learner can stop starting episodes and let the running ones finish.
+    ``None`` resets an env from its own generator.
+    """
+    envs, seeds = list(envs), iter(seeds)
+    running: dict[int, tuple[Episode, Any, Any]] = {}  # env index -> (episode, agent, observation)
+    started = 0
+    finished: list[Episode] = []
+
+    def begin(index: int) -> None:
+        nonlocal started
+        for seed in seeds:
+            env = envs[index]
+            observation, info = env.reset(seed=seed)
+            episode = Episode(started, seed, index, info=info, success=bool(info.get("is_success")))
+            started += 1
+            if not episode.over:  # a goal reached at reset is an episode of no steps
+                running[index] = (episode, actor_for(episode, env), observation)
+                return
+            finished.append(episode)
+
+    for index in range(len(envs)):
+        begin(index)
+    yield from _drain(finished)
+    while running:
+        order = sorted(running)
+        actions = _actions([running[i][1] for i in order], [running[i][2] for i in order])
+        for index, action in zip(order, actions, strict=True):
+            episode, actor, observation = running[index]
+            env = envs[index]
+            next_observation, reward, terminated, truncated, info = env.step(action)
+            episode.total += float(reward)
+            episode.steps = env.unwrapped.elapsed_steps
+            episode.decisions += 1
+            episode.terminated, episode.truncated, episode.info = bool(terminated), bool(truncated), info
+            episode.success = bool(info.get("is_success"))
+            episode.stopped = max_steps is not None and episode.steps >= max_steps and not episode.over
+            if on_step is not None:
+                step = Step(observation, action, float(reward), next_observation, terminated, truncated, info, episode)
+                on_step(step)
+            if episode.over:
+                del running[index]
+                finished.append(episode)
+                begin(index)
+            else:
+                running[index] = (episode, actor, next_observation)
+        yield from _drain(finished)
+
+
+def _drain(finished: list[Episode]) -> Iterator[Episode]:
+    while finished:
+        yield finished.pop(0)
+
+
+def _actions(actors: Sequence[Any], observations: Sequence[Any]) -> list[Any]:
+    """Each actor's next action; the choices they ask on the way answered together, round by round."""
+    steps = [_commands(actor, observation) for actor, observation in zip(actors, observations, strict=True)]
+    actions: list[Any] = [None] * len(steps)
+    pending: dict[int, Choice] = {}
+
+    def advance(index: int, reply: int | None) -> None:
+        try:
+            pending[index] = next(steps[index]) if reply is None else steps[index].send(reply)
+        except StopIteration as result:
+            pending.pop(index, None)
+            actions[index] = result.value
+
+    for index in range(len(steps)):
+        advance(index, None)
+    while pending:
+        asked = sorted(pending)
+        for index, answer in zip(asked, decide([pending[i] for i in asked]), strict=True):
+            advance(index, answer)
+    return actions
+
+
+def _commands(actor: Any, observation: Any) -> Generator[Choice, int, Any]:
+    if hasattr(actor, "next_action"):
+        return actor.next_action(observation)
+    return _at_once(actor.act if hasattr(actor, "act") else actor, observation)
+
+
+def _at_once(act: Callable[[Any], Any], observation: Any) -> Generator[Choice, int, Any]:
+    return act(observation)
+    yield  # a generator that asks no choice
