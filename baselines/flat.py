@@ -17,28 +17,18 @@ uninterrupted run; the learning schedule is the same.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-import torch
 from gymnasium import spaces
 from stable_baselines3 import DQN, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
 from ot_bench.evaluation import evaluate
-from ot_bench.io import atomic_directory, write_json
 
-from .learner import (
-    Callback,
-    SinglePolicyLearner,
-    buffer_state,
-    jsonable,
-    set_buffer_state,
-    set_global_rng_state,
-)
+from . import checkpoint
+from .learner import Callback, SinglePolicyLearner
 
 ALGORITHMS: dict[str, type[BaseAlgorithm]] = {"dqn": DQN, "sac": SAC, "td3": TD3}
 COUNTERS = ("num_timesteps", "_n_updates", "_episode_num", "_n_calls", "exploration_rate")
@@ -100,45 +90,32 @@ class FlatLearner(SinglePolicyLearner):
         self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
         self._record_score(evaluate(self._evaluation_policy(), self.eval_env, self._eval_seeds), callback)
 
-    # -- saving ------------------------------------------------------------------------------
+    # -- checkpoints -------------------------------------------------------------------------
 
-    def save(self, path: str | Path) -> None:
-        """Tensors (networks, optimizers, sb3's extra variables), the replay buffer's arrays, counters as JSON."""
+    def state_dict(self) -> dict[str, Any]:
+        """sb3's tensors (networks, optimizers, extra variables), its replay buffer and counters, the eval world."""
         model = self.model
-        with atomic_directory(Path(path)) as folder:
-            tensors = {"parameters": model.get_parameters(), "torch_rng": torch.get_rng_state()}
-            tensors["variables"] = {name: _attribute(model, name) for name in model._get_torch_save_params()[1]}
-            torch.save(tensors, folder / "model.pt")
-            arrays, scalars = buffer_state(model.replay_buffer)
-            np.savez(folder / "replay_buffer.npz", **arrays)
-            write_json(
-                folder / "learner.json",
-                {
-                    **self._state(), "buffer": scalars,
-                    "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
-                    "eval_env_rng": jsonable(self.eval_env.unwrapped.np_random.bit_generator.state),
-                },
-            )  # fmt: skip
+        return {
+            **super().state_dict(),
+            "parameters": model.get_parameters(),
+            "variables": {name: _attribute(model, name) for name in model._get_torch_save_params()[1]},
+            "buffer": checkpoint.buffer_state(model.replay_buffer),
+            "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
+            "eval_env_rng": checkpoint.generator_state(self.eval_env.unwrapped.np_random),
+        }
 
-    @classmethod
-    def load(cls, path: str | Path) -> FlatLearner:
-        path = Path(path)
-        learner, state = cls._restored(path)
-        model = learner.model
-        tensors = torch.load(path / "model.pt", weights_only=True)
-        model.set_parameters(tensors["parameters"], exact_match=True, device="cpu")
-        for name, value in tensors["variables"].items():
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        model = self.model
+        model.set_parameters(state["parameters"], exact_match=True, device="cpu")
+        for name, value in state["variables"].items():
             _attribute(model, name).data.copy_(value)
-        with np.load(path / "replay_buffer.npz", allow_pickle=False) as arrays:
-            set_buffer_state(model.replay_buffer, arrays, state["buffer"])
+        checkpoint.set_buffer_state(model.replay_buffer, state["buffer"])
         for name, value in state["counters"].items():
             setattr(model, name, value)
         # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
-        model.env.seed(learner.seed * 1_000_003 + model.num_timesteps)
-        learner.eval_env.unwrapped.np_random.bit_generator.state = state["eval_env_rng"]
-        set_global_rng_state(state["numpy_rng"])
-        torch.set_rng_state(tensors["torch_rng"])
-        return learner
+        model.env.seed(self.seed * 1_000_003 + model.num_timesteps)
+        checkpoint.set_generator_state(self.eval_env.unwrapped.np_random, state["eval_env_rng"])
 
 
 class _Evaluations(BaseCallback):

@@ -30,7 +30,6 @@ values: ``configs/hac/stacking.toml``.
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -40,18 +39,10 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 from torch import nn
 
-from ot_bench.envs.stacking.env import SPEC
 from ot_bench.evaluation import evaluate
-from ot_bench.io import atomic_directory, write_json
 
-from .learner import (
-    Callback,
-    SinglePolicyLearner,
-    buffer_state,
-    jsonable,
-    set_buffer_state,
-    set_global_rng_state,
-)
+from . import checkpoint
+from .learner import Callback, SinglePolicyLearner
 
 
 def mlp(n_inputs: int, n_outputs: int, hidden: int) -> nn.Sequential:
@@ -119,11 +110,17 @@ class Level:
                 for p, t in zip(net.parameters(), target.parameters(), strict=True):
                     t.data.mul_(1 - tau).add_(tau * p.data)
 
-    def networks(self) -> dict[str, Any]:
-        return {
-            name: getattr(self, name)
-            for name in ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
-        }
+    def state_dict(self) -> dict[str, Any]:
+        networks = {name: getattr(self, name).state_dict() for name in _LEVEL_PARTS}
+        return {**networks, "memory": checkpoint.buffer_state(self.memory)}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name in _LEVEL_PARTS:
+            getattr(self, name).load_state_dict(state[name])
+        checkpoint.set_buffer_state(self.memory, state["memory"])
+
+
+_LEVEL_PARTS = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
 
 
 class HAC(SinglePolicyLearner):
@@ -139,7 +136,13 @@ class HAC(SinglePolicyLearner):
         self.rng = np.random.default_rng(seed)
         world = self.env.unwrapped
         n_blocks = world.n_blocks
-        self.subgoal_low, self.subgoal_high = _subgoal_bounds(n_blocks)
+        subgoals = getattr(world, "subgoal_space", None)
+        if not isinstance(subgoals, spaces.Box):
+            raise ValueError(
+                f"hac needs an env whose unwrapped world has subgoal_space (a Box of the gripper's and the blocks' "
+                f"positions); {type(world).__name__} of {self.task} has none"
+            )
+        self.subgoal_low, self.subgoal_high = subgoals.low, subgoals.high
         n_state = world.observation_space["observation"].shape[0]
         n_subgoal, n_goal = 3 * (n_blocks + 1), 3 * n_blocks
         c = self.config
@@ -264,47 +267,18 @@ class HAC(SinglePolicyLearner):
         self.eval_env = env
         return self
 
-    # -- saving ------------------------------------------------------------------------------
+    # -- checkpoints -------------------------------------------------------------------------
 
-    def save(self, path: str | Path) -> None:
-        with atomic_directory(Path(path)) as folder:
-            tensors = {
-                f"level{i}": {name: net.state_dict() for name, net in level.networks().items()}
-                for i, level in enumerate(self.levels)
-            }
-            tensors["torch_rng"] = torch.get_rng_state()
-            torch.save(tensors, folder / "networks.pt")
-            memories = {}
-            for i, level in enumerate(self.levels):
-                arrays, memories[i] = buffer_state(level.memory)
-                np.savez(folder / f"memory{i}.npz", **arrays)
-            write_json(
-                folder / "learner.json",
-                {**self._state(), "memories": memories, "rng": jsonable(self.rng.bit_generator.state)},
-            )
+    def state_dict(self) -> dict[str, Any]:
+        """Each level's networks, optimizers and memory, and the exploration generator."""
+        return {
+            **super().state_dict(),
+            "levels": [level.state_dict() for level in self.levels],
+            "rng": checkpoint.generator_state(self.rng),
+        }
 
-    @classmethod
-    def load(cls, path: str | Path) -> HAC:
-        path = Path(path)
-        learner, state = cls._restored(path)
-        tensors = torch.load(path / "networks.pt", weights_only=True)
-        for i, level in enumerate(learner.levels):
-            for name, net in level.networks().items():
-                net.load_state_dict(tensors[f"level{i}"][name])
-            with np.load(path / f"memory{i}.npz", allow_pickle=False) as memory:
-                set_buffer_state(level.memory, memory, state["memories"][str(i)])
-        learner.rng.bit_generator.state = state["rng"]
-        set_global_rng_state(state["numpy_rng"])
-        torch.set_rng_state(tensors["torch_rng"])
-        return learner
-
-
-def _subgoal_bounds(n_blocks: int) -> tuple[np.ndarray, np.ndarray]:
-    """The subgoal space's box: the gripper's workspace, then each block over the table's start area, up to a tower."""
-    workspace, blocks = SPEC["workspace"], SPEC["blocks"]
-    table = SPEC["table"]["height"]
-    block_low = [*blocks["start_low"], table + blocks["half_size"]]
-    block_high = [*blocks["start_high"], table + blocks["half_size"] * (2 * n_blocks + 1)]
-    low = np.array(workspace["low"] + block_low * n_blocks, dtype=np.float32)
-    high = np.array(workspace["high"] + block_high * n_blocks, dtype=np.float32)
-    return low, high
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        for level, saved in zip(self.levels, state["levels"], strict=True):
+            level.load_state_dict(saved)
+        checkpoint.set_generator_state(self.rng, state["rng"])

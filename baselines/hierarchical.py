@@ -13,33 +13,27 @@ is the composition of every level's policy and acts with primitive actions
 only, and (``refine``) while it falls short of ``promote_at`` the levels keep
 learning in turn.  Each level chooses only among the options whose precondition holds
 (``mask_unavailable``: the options framework's initiation sets).  Episodes and
-steps are counted over all levels, as the seed's Table 6 does.
+steps are counted over all levels, as the paper's Table 6 does.
 """
 
 from __future__ import annotations
 
 import fnmatch
-from collections.abc import Callable
-from pathlib import Path
+import itertools
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
-import torch
 
-from ot_bench.evaluation import Score, evaluate
+from ot_bench.evaluation import PerEpisode, Score, evaluate
 from ot_bench.hierarchy import Node
-from ot_bench.io import atomic_directory, write_json
+from ot_bench.options import Choice, OptionTemplate
+from ot_bench.rollout import Chooser, Episode, Step, rollout
 from ot_bench.wrappers import OptionPolicy, OptionTemplateWrapper, compose
 
-from .learner import (
-    Callback,
-    Learner,
-    buffer_state,
-    jsonable,
-    set_buffer_state,
-    set_global_rng_state,
-)  # fmt: skip
+from . import checkpoint
+from .learner import Callback, Learner
 from .smdp_dqn import SMDPDQN, DQNConfig
 
 CURVE_COLUMNS = (
@@ -47,8 +41,44 @@ CURVE_COLUMNS = (
     "composed_success", "composed_return",
 )  # fmt: skip
 
-# What promotes a level: the greedy evaluation's success, or the recent training episodes' (the seed's curves).
+# What promotes a level: the greedy evaluation's success, or the recent training episodes' (the paper's curves).
 PROMOTE_ON = ("evaluation", "training")
+# Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
+TRAIN_SEED_STRIDE = 1_000_000
+
+
+class LevelPolicy:
+    """A learned level's policy over its node's actions (templates, then primitives), as options ask it.
+
+    It answers many worlds' :class:`~ot_bench.options.Choice` s in one forward
+    pass (``choose_many``): each choice with the options that can start in its
+    world (where ``masked``), epsilon-greedy with ``epsilon`` (``None``: the
+    agent's decayed exploration epsilon) drawing from its own policy's ``rng``.
+    """
+
+    def __init__(
+        self, agent: SMDPDQN, templates: Sequence[OptionTemplate], masked: bool, epsilon: float | None = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:  # fmt: skip
+        self.agent, self.templates, self.masked = agent, list(templates), masked
+        self.epsilon, self.rng = epsilon, rng
+        self.primitives = [True] * (agent.n_actions - len(self.templates))
+        self.batch_key = (id(agent), epsilon)  # one network, one exploration setting: one batch
+
+    def mask(self, world: Any) -> np.ndarray | None:
+        """Which actions can start in ``world`` (the options framework's initiation sets), where masked."""
+        if not self.masked:
+            return None
+        return np.array([t.precondition(world) for t in self.templates] + self.primitives, dtype=bool)
+
+    def __call__(self, observation: Any) -> int:
+        raise TypeError("a level's policy chooses in a world: ask it through a Choice (see ot_bench.options.decide)")
+
+    def choose_many(self, choices: Sequence[Choice]) -> list[int]:
+        epsilon = self.agent.epsilon if self.epsilon is None else self.epsilon
+        observations = [choice.observation for choice in choices]
+        masks = [choice.policy.mask(choice.world) for choice in choices]
+        return self.agent.choose_many(observations, masks, epsilon, [choice.policy.rng for choice in choices])
 
 
 class HierarchicalLearner(Learner):
@@ -74,19 +104,39 @@ class HierarchicalLearner(Learner):
         self.agents: dict[str, SMDPDQN] = {}
         self.learned: list[str] = []
         self.refining = 0  # the node that learns next once every node is learned (see learn)
-        self._envs: dict[str, OptionTemplateWrapper] = {}
-        self._root_env: gym.Env | None = None  # the raw env the composed agent is scored on, made once
+        n_envs = self.config["n_envs"]
+        if self.hindsight and n_envs != 1:  # HER's memory relabels one episode after another
+            raise ValueError(f"{self.name} learns on one env at a time (its hindsight memory), got n_envs={n_envs}")
+        if not isinstance(n_envs, int) or n_envs < 1:
+            raise ValueError(f"n_envs must be a whole number of envs, at least 1; got {n_envs!r}")
+        self._envs: dict[str, list[OptionTemplateWrapper]] = {}  # "train/TASK", "eval/TASK" -> that node's SMDPs
+        self._root_envs: list[gym.Env] = []  # the raw envs the composed agent is scored on, made once
 
     def node_config(self, node: Node) -> dict[str, Any]:
-        """The settings for learning ``node``: the config file's, then the world's for the node (the seed's
+        """The settings for learning ``node``: the config file's, then the world's for the node (the paper's
         tables, e.g. football's Table 10), then the ``[nodes."PATTERN"]`` tables that match it in file order,
-        then what the user set."""
+        then what the user set at the top level, then the user's own ``[nodes."PATTERN"]`` tables (so a run's
+        recorded per-node settings, fed back, win over everything)."""
         config = {**self.config, **self.world.node_hyperparameters(node.task)}
         for pattern, values in self.config["nodes"].items():
             if fnmatch.fnmatchcase(node.task, pattern):
                 config.update(values)
         config.update({key: value for key, value in self.overrides.items() if key != "nodes"})
+        for pattern, values in self.overrides.get("nodes", {}).items():
+            if fnmatch.fnmatchcase(node.task, pattern):
+                config.update(values)
         return config
+
+    def recorded_config(self) -> dict[str, Any]:
+        """The config with, under ``nodes``, each node's effective settings where they differ from the top level's
+        (from the world's tables or the file's patterns): fed back as ``--config``, it learns every node alike."""
+        nodes = {}
+        for _, node in self.order:
+            effective = self.node_config(node)
+            nodes[node.task] = {
+                key: value for key, value in effective.items() if key != "nodes" and value != self.config.get(key)
+            }
+        return {**self.config, "nodes": {**self.config["nodes"], **nodes}}
 
     # -- learning ---------------------------------------------------------------------------
 
@@ -111,41 +161,60 @@ class HierarchicalLearner(Learner):
     @property
     def solved(self) -> bool:
         """The composed agent's last evaluation reached ``promote_at``."""
-        last = self.curve[-1]["composed_success"] if self.curve else ""
-        return last != "" and float(last) >= self.config["promote_at"]
+        last = self.curve[-1]["composed_success"] if self.curve else None
+        return last is not None and last >= self.config["promote_at"]
 
     def _learn_node(
         self, index: int, level: int, node: Node, budget: int, callback: Callback | None, refine: bool = False
     ) -> None:
-        """Episodes on the node's SMDP until it is promoted, its ``level_steps`` are spent, or the budget is;
-        with ``refine``, until the next evaluation."""
-        env = self._node_env(level, node, "train")
-        agent = self.agents.get(node.task) or self._new_agent(index, level, node, env)
+        """Episodes on the node's SMDP, ``n_envs`` at once, until it is promoted, its ``level_steps`` are spent,
+        or the budget is; with ``refine``, until the next evaluation.
+
+        When an evaluation is due (or the budget or the level's steps are spent)
+        no new episode starts; the running ones end, then the level is evaluated.
+        """
+        envs = self._node_envs(level, node, "train", self.config["n_envs"])
+        agent = self.agents.get(node.task) or self._new_agent(index, level, node, envs[0])
         self.agents[node.task] = agent
         level_steps = self.node_config(node)["level_steps"]
+        explore = self._level_policy(node.task, None, agent.rng)
+        due = False
+
+        def starts() -> Iterator[int | None]:
+            """The seed of each episode to start, until an evaluation is due: the agent's first episodes seeded."""
+            fresh = agent.episodes == 0
+            for started in itertools.count():
+                if due or self.env_steps >= budget:
+                    return
+                yield self._level_seed(index) + TRAIN_SEED_STRIDE * started if fresh and started < len(envs) else None
+
+        def observe(step: Step) -> None:
+            env = envs[step.episode.env]
+            # A goal-conditioned world never terminates: reaching the goal ends the episode.
+            terminated = step.terminated or bool(step.info.get("is_success"))
+            mask = None if terminated or step.truncated else self._mask(env)
+            discount = self._discount(node, step.action >= env.n_templates, step.info)
+            agent.observe(
+                step.observation, step.action, step.reward, step.next_observation, terminated, discount,
+                step.info["duration"], step.truncated, mask,
+            )  # fmt: skip
+            self.env_steps += step.info["duration"]
+
         while self.env_steps < budget:
-            observation, _ = env.reset(seed=self._level_seed(index) if agent.episodes == 0 else None)
-            mask, done = self._mask(env), False
-            while not done:
-                action = agent.act(observation, mask)
-                next_observation, reward, terminated, truncated, info = env.step(action)
-                # A goal-conditioned world never terminates: reaching the goal ends the episode.
-                terminated = terminated or bool(info.get("is_success"))
-                done = terminated or truncated
-                mask = None if done else self._mask(env)
-                discount, duration = self._discount(node, action >= env.n_templates, info), info["duration"]
-                agent.observe(
-                    observation, action, reward, next_observation, terminated, discount, duration, truncated, mask
-                )
-                self.env_steps += duration
-                observation = next_observation
-            agent.end_episode(bool(info.get("is_success")))
-            self.episodes += 1
-            spent = level_steps and agent.steps >= level_steps and node.task not in self.learned
-            if self.env_steps >= self._next_eval or spent:
+            due = False
+            for episode in rollout(envs, lambda episode, env: Chooser(explore, env), starts(), on_step=observe):
+                agent.end_episode(episode.success)
+                self.episodes += 1
+                spent = level_steps and agent.steps >= level_steps and node.task not in self.learned
+                due = due or self.env_steps >= self._next_eval or bool(spent)
+            if due:
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
                 if self._evaluate(level, node, callback) or refine:
                     return
+
+    @property
+    def _masked(self) -> bool:
+        return bool(self.config["mask_unavailable"])
 
     def _mask(self, env: OptionTemplateWrapper) -> np.ndarray | None:
         """The options that can start now (the options framework's initiation sets), where the config masks."""
@@ -154,10 +223,10 @@ class HierarchicalLearner(Learner):
     def _discount(self, node: Node, primitive: bool, info: dict[str, Any]) -> float:
         """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).
 
-        A template top-down: the wrapper's ``gamma ** d`` (seed A.2.3, the world's gamma);
+        A template top-down: the wrapper's ``gamma ** d`` (the paper's A.2.3, the world's gamma);
         a learned option bottom-up: the exact ``primitive_gamma ** duration``.  Where a world
         gives discounts per decision (no horizon: stacking, football) both learners discount
-        a decision by the level's ``gamma``, as the seed's baselines do.
+        a decision by the level's ``gamma``, as the paper's baselines do.
         """
         gamma = self.config.get("primitive_gamma", node.gamma)
         if primitive:
@@ -177,46 +246,41 @@ class HierarchicalLearner(Learner):
         hindsight = (env, config["hindsight_arguments"]) if self.hindsight else None
         return SMDPDQN(env.observation_space, env.action_space.n, dqn, self._level_seed(index), view, hindsight)
 
-    def _node_env(self, level: int, node: Node, purpose: str) -> OptionTemplateWrapper:
-        """The node's SMDP; bottom-up, the templates give way to the options already learned below."""
-        key = f"{purpose}/{node.task}"
-        if key not in self._envs:
+    def _node_envs(self, level: int, node: Node, purpose: str, count: int) -> list[OptionTemplateWrapper]:
+        """``count`` copies of the node's SMDP; bottom-up, the templates give way to the options learned below."""
+        envs = self._envs.setdefault(f"{purpose}/{node.task}", [])
+        while len(envs) < count:
             env = OptionTemplateWrapper(self._make_env(node.task), self.task, level)
             if not self.top_down:  # fixed controllers (stacking's motions) are no task of the hierarchy: they stay
                 policies = self.level_policies(env.env)
                 for subtask in set(node.subtasks) & set(self.hierarchy.tasks):
                     env.replace(subtask, compose(self.task, policies, env.env, node=subtask))
-            self._envs[key] = env
-        return self._envs[key]
+            envs.append(env)
+        return envs[:count]
 
     def _make_env(self, task: str) -> gym.Env:
         """Every level on the task env's default observation, so the levels compose on one env (level views)."""
         return gym.make(self.world.env_id(task), **self.config["env"])
 
-    def _policy(self, task: str, world: Any, rng: np.random.Generator | None = None) -> Callable[[Any], int]:
-        """A node's policy on ``world``: greedy (with ``rng``: as evaluated, see :meth:`_evaluation_policy`),
-        choosing only among the options that can start there where the config masks."""
+    def _level_policy(
+        self, task: str, epsilon: float | None = 0.0, rng: np.random.Generator | None = None
+    ) -> LevelPolicy:
+        """A learned node's policy over its actions (templates, then primitives): greedy, or with ``epsilon``
+        that often a random allowed action drawn from ``rng``."""
         agent, node = self.agents[task], self.hierarchy.node(task)
         templates = [self.world.template(subtask) for subtask in node.subtasks]
-        primitives = [True] * (agent.n_actions - len(templates))
-
-        def mask() -> list[bool] | None:
-            return [t.precondition(world) for t in templates] + primitives if self.config["mask_unavailable"] else None
-
-        if rng is not None:
-            return self._evaluation_policy(agent, mask, rng)
-        return lambda observation: agent.greedy(observation, mask())
-
-    def _evaluation_policy(self, agent: SMDPDQN, mask: Callable[[], Any], rng: np.random.Generator) -> Callable:
-        """Greedy, or with ``eval_epsilon`` > 0 that often a random allowed action (DQN's evaluation protocol)."""
-        epsilon = self.config["eval_epsilon"]
-        return lambda observation: agent.choose(observation, mask(), epsilon, rng)
+        return LevelPolicy(agent, templates, self._masked, epsilon, rng)
 
     def _evaluate(self, level: int, node: Node, callback: Callback | None) -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent."""
-        agent, env = self.agents[node.task], self._node_env(level, node, "eval")
-        policy = self._evaluation_policy(agent, lambda: self._mask(env), self._evaluation_rng())
-        score = evaluate(policy, env, self._eval_seeds)
+        agent = self.agents[node.task]
+        envs = self._node_envs(level, node, "eval", len(self._eval_seeds))
+        epsilon = self.config["eval_epsilon"]
+
+        def evaluated(episode: Episode, env: gym.Env) -> Chooser:
+            return Chooser(self._level_policy(node.task, epsilon, self._episode_rng(episode.number)), env)
+
+        score = evaluate(PerEpisode(evaluated), envs, self._eval_seeds)
         level_steps = self.node_config(node)["level_steps"]
         measured = score.success_rate if self.config["promote_on"] == "evaluation" else agent.training_success
         finished = agent.steps >= level_steps if level_steps else measured >= self.config["promote_at"]
@@ -231,108 +295,80 @@ class HierarchicalLearner(Learner):
             "success": score.success_rate,
             "mean_return": score.mean_return,
             "train_success": agent.training_success,
-            "composed_success": "" if composed is None else composed.success_rate,
-            "composed_return": "" if composed is None else composed.mean_return,
+            "composed_success": None if composed is None else composed.success_rate,
+            "composed_return": None if composed is None else composed.mean_return,
         }
         self._record(point, callback)
         return finished
 
     def _composed_score(self) -> Score:
-        # Every episode is reset with an evaluation seed, so one env serves every evaluation.
-        raw = self._root_env = self._root_env or self._make_env(self.hierarchy.root)
-        return evaluate(self.policy(raw, evaluation=True).act, raw, self._eval_seeds)
+        """The composed agent on the evaluation seeds, each episode's levels drawing from that episode's generator."""
+        # Every episode is reset with an evaluation seed, so the same envs serve every evaluation.
+        while len(self._root_envs) < len(self._eval_seeds):
+            self._root_envs.append(self._make_env(self.hierarchy.root))
+
+        def composed(episode: Episode, env: gym.Env) -> OptionPolicy:
+            return self.policy(env, rng=self._episode_rng(episode.number))
+
+        return evaluate(PerEpisode(composed), self._root_envs[: len(self._eval_seeds)], self._eval_seeds)
+
+    def _episode_rng(self, episode: int) -> np.random.Generator:
+        """Fixed per evaluation point and episode: resumable, and the same however many episodes play at once."""
+        return np.random.default_rng([self.seed, len(self.curve), episode])
 
     # -- acting ------------------------------------------------------------------------------
 
-    def policy(self, env: gym.Env, evaluation: bool = False) -> OptionPolicy:
-        """The composed agent acting on ``env`` (the root task's raw env), with ``act`` and ``predict``;
-        with ``evaluation``, every level acts as the protocol evaluates it (see :meth:`level_policies`)."""
-        return OptionPolicy(compose(self.task, self.level_policies(env, evaluation), env), env)
+    def policy(self, env: gym.Env, rng: np.random.Generator | None = None) -> OptionPolicy:
+        """The composed agent acting on ``env`` (the root task's raw env), with ``act`` and ``predict``; with
+        ``rng``, every level acts as the protocol evaluates it (epsilon-greedy with ``eval_epsilon``, all levels
+        drawing from ``rng``)."""
+        return OptionPolicy(compose(self.task, self.level_policies(env, rng), env), env)
 
-    def level_policies(self, env: gym.Env, evaluation: bool = False) -> dict[str, Callable[[Any], int]]:
-        """Each learned level's policy over its node's actions (templates, then primitives) on ``env``'s
-        world: greedy, or with ``evaluation`` as the protocol evaluates it (epsilon-greedy with
-        ``eval_epsilon``, all levels drawing from one generator seeded for the evaluation)."""
-        rng = self._evaluation_rng() if evaluation else None
-        return {task: self._policy(task, env.unwrapped, rng) for task in self.agents}
+    def level_policies(self, env: gym.Env, rng: np.random.Generator | None = None) -> dict[str, LevelPolicy]:
+        """Each learned level's policy over its node's actions (templates, then primitives): greedy, or with
+        ``rng`` as the protocol evaluates it (see :meth:`policy`)."""
+        epsilon = self.config["eval_epsilon"] if rng is not None else 0.0
+        return {task: self._level_policy(task, epsilon, rng) for task in self.agents}
 
-    # -- saving ------------------------------------------------------------------------------
+    # -- checkpoints -------------------------------------------------------------------------
 
-    def save(self, path: str | Path) -> None:
-        """Everything resuming needs, as JSON, numpy arrays and tensors (nothing pickled)."""
-        with atomic_directory(Path(path)) as folder:
-            agents = {}
-            for i, (task, agent) in enumerate(self.agents.items()):
-                torch.save(
-                    {
-                        "q": agent.q.state_dict(),
-                        "target": agent.target.state_dict(),
-                        "optimizer": agent.optimizer.state_dict(),
-                    },
-                    folder / f"agent{i}.pt",
-                )
-                arrays, scalars = buffer_state(agent.memory)
-                np.savez(folder / f"memory{i}.npz", **arrays)
-                agents[task] = {
-                    "file": i, "episodes": agent.episodes, "steps": agent.steps,
-                    "steps_since_learning": agent.steps_since_learning, "steps_since_target": agent.steps_since_target,
-                    "recent": list(agent.recent),
-                    "memory": scalars, "rng": agent.rng.bit_generator.state,
-                }  # fmt: skip
-            envs = {key: jsonable(env.unwrapped.np_random.bit_generator.state) for key, env in self._envs.items()}
-            write_json(
-                folder / "learner.json",
-                {
-                    **self._state(),
-                    "learned": self.learned,
-                    "refining": self.refining,
-                    "agents": jsonable(agents),
-                    "envs": envs,
-                },
-            )
-            torch.save({"torch_rng": torch.get_rng_state()}, folder / "torch_rng.pt")
+    def state_dict(self) -> dict[str, Any]:
+        """The shared state, each level's (:meth:`SMDPDQN.state_dict`) and each training world's generator."""
+        return {
+            **super().state_dict(),
+            "learned": self.learned,
+            "refining": self.refining,
+            "agents": {task: agent.state_dict() for task, agent in self.agents.items()},
+            "envs": {
+                key: [checkpoint.generator_state(env.unwrapped.np_random) for env in envs]
+                for key, envs in self._envs.items()
+            },
+        }
 
-    @classmethod
-    def load(cls, path: str | Path) -> HierarchicalLearner:
-        path = Path(path)
-        learner, state = cls._restored(path)
-        learner.learned, learner.refining = state["learned"], state["refining"]
-        for index, (level, node) in enumerate(learner.order):
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.learned, self.refining = state["learned"], state["refining"]
+        for index, (level, node) in enumerate(self.order):
             saved = state["agents"].get(node.task)
-            if saved is None:
-                continue
-            env = learner._node_env(level, node, "train")
-            agent = learner._new_agent(index, level, node, env)
-            tensors = torch.load(path / f"agent{saved['file']}.pt", weights_only=True)
-            agent.q.load_state_dict(tensors["q"])
-            agent.target.load_state_dict(tensors["target"])
-            agent.optimizer.load_state_dict(tensors["optimizer"])
-            with np.load(path / f"memory{saved['file']}.npz", allow_pickle=False) as memory:
-                set_buffer_state(agent.memory, memory, saved["memory"])
-            agent.episodes, agent.steps = saved["episodes"], saved["steps"]
-            agent.steps_since_learning = saved["steps_since_learning"]
-            agent.steps_since_target = saved["steps_since_target"]
-            agent.recent.extend(saved["recent"])
-            agent.rng.bit_generator.state = saved["rng"]
-            learner.agents[node.task] = agent
-        for key, rng_state in state["envs"].items():
+            if saved is not None:
+                env = self._node_envs(level, node, "train", 1)[0]
+                self.agents[node.task] = self._new_agent(index, level, node, env)
+                self.agents[node.task].load_state_dict(saved)
+        for key, generators in state["envs"].items():
             purpose, task = key.split("/", 1)
-            level, node = next((lv, n) for lv, n in learner.order if n.task == task)
-            learner._node_env(level, node, purpose).unwrapped.np_random.bit_generator.state = rng_state
-        set_global_rng_state(state["numpy_rng"])
-        torch.set_rng_state(torch.load(path / "torch_rng.pt", weights_only=True)["torch_rng"])
-        return learner
+            level, node = next((lv, n) for lv, n in self.order if n.task == task)
+            for env, generator in zip(self._node_envs(level, node, purpose, len(generators)), generators, strict=True):
+                checkpoint.set_generator_state(env.unwrapped.np_random, generator)
 
     def metrics(self) -> dict[str, Any]:
         """The run's final figures: steps and episodes over all levels, the composed agent's success and return."""
-        last = self.curve[-1] if self.curve else {"composed_success": "", "composed_return": ""}
-        final = None if last["composed_success"] == "" else float(last["composed_success"])
+        last = self.curve[-1] if self.curve else {"composed_success": None, "composed_return": None}
         return {
             "env_steps": self.env_steps,
             "episodes": self.episodes,
             "levels_learned": len(self.learned),
             "levels": len(self.order),
-            "final_success": final,
-            "final_return": None if last["composed_return"] == "" else float(last["composed_return"]),
+            "final_success": last["composed_success"],
+            "final_return": last["composed_return"],
             "solved": self.solved,
         }

@@ -4,13 +4,13 @@ A learner is built from a task id, a config (overrides of the defaults in
 ``configs/<family>/<world>.toml``; a world without such a file is one the
 learner does not apply to) and a seed.  It has stable-baselines3's shape:
 ``learn(budget, callback)``, ``predict(observation)`` (through ``policy(env)``),
-``save(path)`` and the class method ``load(path)``; checkpoints are JSON,
-numpy arrays and tensors, and loading never unpickles objects.
+``save(path)`` and the class method ``load(path)``, written once here over
+each learner's ``state_dict()`` / ``load_state_dict()`` (:mod:`.checkpoint`:
+tensors, arrays and JSON; loading never unpickles objects).
 """
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,8 @@ import torch
 from ot_bench.data import load_toml
 from ot_bench.evaluation import EVALUATION_SEEDS, Score
 from ot_bench.registry import resolve
+
+from . import checkpoint
 
 CONFIGS = Path(__file__).with_name("configs")
 Callback = Callable[["Learner", dict[str, Any]], None]
@@ -87,38 +89,44 @@ class Learner:
         raise NotImplementedError
 
     def save(self, path: str | Path) -> None:
-        raise NotImplementedError
+        """Everything resuming needs (:meth:`state_dict`), as tensors, arrays and JSON; nothing pickled."""
+        checkpoint.write(path, self.state_dict())
 
     @classmethod
     def load(cls, path: str | Path) -> Learner:
-        raise NotImplementedError
-
-    def metrics(self) -> dict[str, Any]:
-        raise NotImplementedError
-
-    def _state(self) -> dict[str, Any]:
-        """What every checkpoint's ``learner.json`` holds; subclasses add their own."""
-        return {
-            "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
-            "overrides": self.overrides, "curve": self.curve, "next_eval": self._next_eval,
-            "env_steps": self.env_steps, "episodes": self.episodes, "numpy_rng": global_rng_state(),
-        }  # fmt: skip
-
-    @classmethod
-    def _restored(cls, path: Path) -> tuple[Any, dict[str, Any]]:
-        """A learner rebuilt from ``path/learner.json`` with the shared state restored, and that state.
-
-        The caller restores ``state["numpy_rng"]`` last, once building its parts cannot draw from it.
-        """
-        state = json.loads((path / "learner.json").read_text())
+        """The learner :meth:`save` wrote into ``path``, ready to go on learning exactly as it would have."""
+        state = checkpoint.read(path)
         if state["learner"] != cls.name:
             raise ValueError(f"{path} holds a {state['learner']!r} learner, not {cls.name!r}")
         # Rebuilt from what the user set (so per-node values still win over the file's), on the config it ran with.
         learner = cls(state["task"], state["overrides"], state["seed"])
-        learner.config = state["config"]
-        learner.curve, learner._next_eval = state["curve"], state["next_eval"]
-        learner.env_steps, learner.episodes = state["env_steps"], state["episodes"]
-        return learner, state
+        learner.load_state_dict(state)
+        # Last: building the learner's parts above draws from the global generators.
+        checkpoint.set_global_numpy_state(state["numpy_rng"])
+        torch.set_rng_state(state["torch_rng"])
+        return learner
+
+    def metrics(self) -> dict[str, Any]:
+        raise NotImplementedError
+
+    def state_dict(self) -> dict[str, Any]:
+        """The learner's whole state: what every learner keeps (here) and its own parts (subclasses add them)."""
+        return {
+            "learner": self.name, "task": self.task, "seed": self.seed, "config": self.config,
+            "overrides": self.overrides, "curve": self.curve, "next_eval": self._next_eval,
+            "env_steps": self.env_steps, "episodes": self.episodes,
+            "numpy_rng": checkpoint.global_numpy_state(), "torch_rng": torch.get_rng_state(),
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state_dict`'s values (the global generators are restored by :meth:`load`, last)."""
+        self.config = state["config"]
+        self.curve, self._next_eval = state["curve"], state["next_eval"]
+        self.env_steps, self.episodes = state["env_steps"], state["episodes"]
+
+    def recorded_config(self) -> dict[str, Any]:
+        """The hyperparameters a run records (``config.json``): fed back as ``--config``, they replay the run."""
+        return self.config
 
     def _evaluation_rng(self) -> np.random.Generator:
         """Fixed per evaluation point (the run's seed and how many points came before): resumable, reproducible."""
@@ -128,6 +136,11 @@ class Learner:
         self.curve.append(point)
         if callback is not None:
             callback(self, point)
+
+    @classmethod
+    def check_world(cls, world: str) -> None:
+        """Raise a ValueError saying why, where this learner does not learn in ``world`` (it has no config there)."""
+        default_config(cls.families, world, cls.name)
 
 
 class SinglePolicyLearner(Learner):
@@ -164,56 +177,3 @@ class SinglePolicyLearner(Learner):
             "final_return": last["mean_return"],
             "solved": last["success"] is not None and last["success"] >= self.config["promote_at"],
         }
-
-
-def global_rng_state() -> list[Any]:
-    """numpy's global generator state as JSON (stable-baselines3's buffers sample from it)."""
-    name, keys, pos, has_gauss, cached = np.random.get_state()
-    return [name, keys.tolist(), pos, has_gauss, cached]
-
-
-def set_global_rng_state(state: list[Any]) -> None:
-    name, keys, pos, has_gauss, cached = state
-    np.random.set_state((name, np.array(keys, dtype=np.uint32), pos, has_gauss, cached))
-
-
-def jsonable(value: Any) -> Any:
-    """numpy integers inside generator states and the like, as plain JSON values."""
-    if isinstance(value, dict):
-        return {k: jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.floating):
-        return float(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
-
-
-def buffer_state(buffer: Any) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    """A replay buffer's numeric arrays (dict-valued ones as ``name.key``) and its integer/bool counters.
-
-    Object arrays (HER's per-transition ``infos``) are left out: the worlds'
-    ``compute_reward`` does not read them.
-    """
-    arrays: dict[str, np.ndarray] = {}
-    scalars: dict[str, Any] = {}
-    for name, value in vars(buffer).items():
-        if isinstance(value, np.ndarray) and value.dtype != object:
-            arrays[name] = value
-        elif isinstance(value, dict) and all(isinstance(v, np.ndarray) for v in value.values()):
-            arrays.update({f"{name}.{key}": v for key, v in value.items()})
-        elif isinstance(value, (bool, int, np.integer, np.bool_)):
-            scalars[name] = jsonable(value)
-    return arrays, scalars
-
-
-def set_buffer_state(buffer: Any, arrays: Any, scalars: dict[str, Any]) -> None:
-    for key in arrays.files:
-        name, _, field = key.partition(".")
-        target = getattr(buffer, name)[field] if field else getattr(buffer, name)
-        target[...] = arrays[key]
-    for name, value in scalars.items():
-        setattr(buffer, name, value)

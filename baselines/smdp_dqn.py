@@ -1,19 +1,25 @@
 """DQN over an SMDP: one network choosing among options, each transition with its own discount.
 
 A template transition is discounted by ``gamma ** d`` (the expected horizon,
-seed A.2.3) and a primitive by ``gamma``, or, for option-value iteration, by
+the paper's A.2.3) and a primitive by ``gamma``, or, for option-value iteration, by
 ``gamma ** duration`` (the exact horizon): the caller passes the discount of
-each transition.  As in the seed: Adam, a replay memory, learning every fixed
+each transition.  As in the paper: Adam, a replay memory, learning every fixed
 number of environment steps, and an exponentially decayed epsilon.  Each learning phase takes
 ``gradient_steps`` steps towards the double-DQN target ``r + discount * Q_target(s', argmax_a' Q(s', a'))`` (zero past a
 terminal state), ``Q_target`` being a copy of the network refreshed every
 ``target_every`` steps (by default at every phase).
+
+Speed: the memory of an ordinary level is a block of preallocated tensors
+(:class:`TransitionMemory`) sampled by the level's own generator, Adam is
+torch's fused kernel, and :meth:`SMDPDQN.choose_many` makes the choices of many
+worlds in one forward pass.  ``state_dict`` / ``load_state_dict`` hold all of
+a level's state (networks, optimizer, memory, generator, counters).
 """
 
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -22,10 +28,11 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3 import HerReplayBuffer
-from stable_baselines3.common.buffers import ReplayBuffer
-from stable_baselines3.common.type_aliases import DictReplayBufferSamples, ReplayBufferSamples
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
+
+from . import checkpoint
 
 
 @dataclass(frozen=True)
@@ -84,14 +91,6 @@ class _SMDPFields:
         return samples._replace(discounts=self.to_torch(discounts.reshape(-1, 1)))
 
 
-class SMDPReplayBuffer(_SMDPFields, ReplayBuffer):
-    """stable-baselines3's replay buffer, with each transition's discount and next action mask."""
-
-    def _get_samples(self, batch_inds: np.ndarray, env: Any = None) -> ReplayBufferSamples:
-        samples = super()._get_samples(batch_inds, env)
-        return self._with_fields(samples, [(batch_inds, np.zeros_like(batch_inds))])
-
-
 class SMDPHerReplayBuffer(_SMDPFields, HerReplayBuffer):
     """stable-baselines3's hindsight replay buffer, with each transition's discount and next action mask.
 
@@ -111,6 +110,58 @@ class SMDPHerReplayBuffer(_SMDPFields, HerReplayBuffer):
     def _get_virtual_samples(self, batch_indices: np.ndarray, env_indices: np.ndarray, env: Any = None) -> Any:
         self._parts.append((batch_indices, env_indices))
         return super()._get_virtual_samples(batch_indices, env_indices, env)
+
+
+class TransitionMemory:
+    """A circular replay memory of SMDP transitions in preallocated arrays, sampled uniformly by a given generator.
+
+    Each transition is (features, action, reward, next features, terminated,
+    discount, next mask): what the double-DQN target needs.  The arrays are
+    numpy's (a row is written in a few microseconds); a sampled batch is handed
+    to torch without a copy.
+    """
+
+    def __init__(self, capacity: int, n_inputs: int, n_actions: int) -> None:
+        self.capacity, self.pos, self.full = capacity, 0, False
+        self.observations = np.zeros((capacity, n_inputs), dtype=np.float32)
+        self.next_observations = np.zeros((capacity, n_inputs), dtype=np.float32)
+        self.actions = np.zeros((capacity, 1), dtype=np.int64)
+        self.rewards = np.zeros((capacity, 1), dtype=np.float32)
+        self.dones = np.zeros((capacity, 1), dtype=np.float32)
+        self.discounts = np.zeros((capacity, 1), dtype=np.float32)
+        self.next_masks = np.ones((capacity, n_actions), dtype=bool)
+
+    def size(self) -> int:
+        return self.capacity if self.full else self.pos
+
+    def add(
+        self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray, done: bool,
+        discount: float, next_mask: Any,
+    ) -> None:  # fmt: skip
+        i = self.pos
+        self.observations[i], self.next_observations[i] = features, next_features
+        self.actions[i, 0], self.rewards[i, 0], self.dones[i, 0], self.discounts[i, 0] = action, reward, done, discount
+        self.next_masks[i] = next_mask
+        self.pos = (i + 1) % self.capacity
+        self.full = self.full or self.pos == 0
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
+        """(observations, actions, rewards, next observations, dones, discounts, next masks) of a uniform batch."""
+        rows = rng.integers(0, self.size(), size=batch_size)
+        return tuple(torch.from_numpy(getattr(self, name)[rows]) for name in _BATCH)
+
+    def state_dict(self) -> dict[str, Any]:
+        """The stored rows only (a memory still filling saves what it holds)."""
+        rows = self.size()
+        return {"arrays": {name: getattr(self, name)[:rows] for name in _BATCH}, "pos": self.pos, "full": self.full}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        for name, rows in state["arrays"].items():
+            getattr(self, name)[: len(rows)] = rows
+        self.pos, self.full = state["pos"], state["full"]
+
+
+_BATCH = ("observations", "actions", "rewards", "next_observations", "dones", "discounts", "next_masks")
 
 
 def q_network(n_inputs: int, n_actions: int, hidden: int) -> nn.Sequential:
@@ -142,19 +193,16 @@ class SMDPDQN:
         torch.manual_seed(seed)
         n_inputs = self.features(observation_space.sample()).size
         self.q = q_network(n_inputs, n_actions, config.hidden)
-        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.learning_rate)
+        self.optimizer = torch.optim.Adam(self.q.parameters(), lr=config.learning_rate, fused=True)
         self.hindsight = hindsight is not None
         if hindsight is not None:
             env, arguments = hindsight
-            self.memory = SMDPHerReplayBuffer(
+            self.memory: Any = SMDPHerReplayBuffer(
                 config.memory_size, observation_space, spaces.Discrete(n_actions), env=DummyVecEnv([lambda: env]),
                 device="cpu", handle_timeout_termination=True, **arguments,
             )  # fmt: skip
         else:
-            self.memory = SMDPReplayBuffer(
-                config.memory_size, spaces.Box(-np.inf, np.inf, (n_inputs,), np.float32), spaces.Discrete(n_actions),
-                device="cpu", handle_timeout_termination=False,
-            )  # fmt: skip
+            self.memory = TransitionMemory(config.memory_size, n_inputs, n_actions)
         self.target = q_network(n_inputs, n_actions, config.hidden)
         self.target.load_state_dict(self.q.state_dict())
         self.episodes = 0
@@ -178,11 +226,21 @@ class SMDPDQN:
 
     def greedy(self, observation: Any, mask: np.ndarray | None = None) -> int:
         """The best action; with ``mask``, the best of those it allows (the options that can start)."""
+        return self.greedy_many([observation], [mask])[0]
+
+    def greedy_many(self, observations: Sequence[Any], masks: Sequence[Any]) -> list[int]:
+        """The best action for each observation (among those its mask allows, where it has one): one forward pass."""
+        inputs = torch.from_numpy(np.stack([self.features(observation) for observation in observations]))
         with torch.no_grad():
-            values = self.q(torch.as_tensor(self.features(observation))[None])[0]
-        if mask is not None and np.any(mask):
-            values = values.masked_fill(~torch.as_tensor(mask), -torch.inf)
-        return int(values.argmax())
+            values = self.q(inputs)
+        allowed = [m is not None and np.any(m) for m in masks]
+        if any(allowed):
+            keep = torch.ones_like(values, dtype=torch.bool)
+            for row, mask in enumerate(masks):
+                if allowed[row]:
+                    keep[row] = torch.as_tensor(mask)
+            values = values.masked_fill(~keep, -torch.inf)
+        return values.argmax(dim=1).tolist()
 
     def act(self, observation: Any, mask: np.ndarray | None = None) -> int:
         """The exploring policy: epsilon-greedy with the decayed epsilon."""
@@ -190,10 +248,24 @@ class SMDPDQN:
 
     def choose(self, observation: Any, mask: Any, epsilon: float, rng: np.random.Generator) -> int:
         """With probability ``epsilon`` an action ``mask`` allows, drawn from ``rng``; else the greedy one."""
-        if epsilon and rng.random() < epsilon:
-            allowed = np.flatnonzero(mask) if mask is not None and np.any(mask) else np.arange(self.n_actions)
-            return int(rng.choice(allowed))
-        return self.greedy(observation, mask)
+        return self.choose_many([observation], [mask], epsilon, [rng])[0]
+
+    def choose_many(
+        self, observations: Sequence[Any], masks: Sequence[Any], epsilon: float, rngs: Sequence[np.random.Generator]
+    ) -> list[int]:
+        """:meth:`choose` for each observation, in order, drawing from its own generator (the same one may recur);
+        the greedy ones in one forward pass."""
+        choices: list[int | None] = [None] * len(observations)
+        for row, (mask, rng) in enumerate(zip(masks, rngs, strict=True)):
+            if epsilon and rng.random() < epsilon:
+                allowed = np.flatnonzero(mask) if mask is not None and np.any(mask) else np.arange(self.n_actions)
+                choices[row] = int(rng.choice(allowed))
+        greedy = [row for row, choice in enumerate(choices) if choice is None]
+        if greedy:
+            best = self.greedy_many([observations[row] for row in greedy], [masks[row] for row in greedy])
+            for row, action in zip(greedy, best, strict=True):
+                choices[row] = action
+        return choices  # type: ignore[return-value]
 
     def observe(
         self, observation: Any, action: int, reward: float, next_observation: Any,
@@ -205,17 +277,17 @@ class SMDPDQN:
         ``next_mask``: the actions that can start in ``next_observation`` (the
         target maximises over those only); all, when not given.
         """
-        info = {"discount": discount, "next_mask": True if next_mask is None else next_mask}
+        next_mask = True if next_mask is None else next_mask
         if self.hindsight:  # whole observations, goals included, and episode ends for the relabelling
-            info["TimeLimit.truncated"] = truncated and not terminated
+            info = {"discount": discount, "next_mask": next_mask, "TimeLimit.truncated": truncated and not terminated}
             self.memory.add(
                 {k: v[None] for k, v in observation.items()}, {k: v[None] for k, v in next_observation.items()},
                 np.array([[action]]), np.array([reward]), np.array([terminated or truncated]), [info],
             )  # fmt: skip
         else:
             self.memory.add(
-                self.features(observation)[None], self.features(next_observation)[None], np.array([[action]]),
-                np.array([reward]), np.array([terminated]), [info],
+                self.features(observation), action, reward, self.features(next_observation), terminated, discount,
+                next_mask,
             )  # fmt: skip
         self.steps += duration
         self.steps_since_learning += duration
@@ -227,11 +299,19 @@ class SMDPDQN:
                 self.target.load_state_dict(self.q.state_dict())
             self.learn()
 
+    def _batch(self, size: int) -> tuple[torch.Tensor, ...]:
+        """(observations, actions, rewards, next observations, dones, discounts, next masks) of a sampled batch."""
+        if not self.hindsight:
+            return self.memory.sample(size, self.rng)
+        batch = self.memory.sample(size)
+        return (
+            self._inputs(batch.observations), batch.actions.long(), batch.rewards,
+            self._inputs(batch.next_observations), batch.dones, batch.discounts, self.memory.next_masks,
+        )  # fmt: skip
+
     def _inputs(self, observations: Any) -> torch.Tensor:
         """A batch's network inputs: hindsight memories hold Dict observations, flattened here in the space's order."""
-        if isinstance(observations, dict):
-            return torch.cat([observations[key].float() for key in self.observation_space.spaces], dim=1)
-        return observations
+        return torch.cat([observations[key].float() for key in self.observation_space.spaces], dim=1)
 
     def end_episode(self, success: bool = False) -> None:
         self.episodes += 1
@@ -239,24 +319,49 @@ class SMDPDQN:
 
     @property
     def training_success(self) -> float:
-        """The success rate of the last ``train_window`` training episodes (exploring): the seed's "average reward"."""
+        """The success rate of the last ``train_window`` training episodes (exploring): the paper's "average reward"."""
         return sum(self.recent) / len(self.recent) if self.recent else 0.0
 
     def learn(self) -> None:
         stored = self.memory.size()
         if stored == 0 or (self.hindsight and not self.memory.ep_length.any()):  # HER samples whole episodes
             return
-        target = self.target
         for _ in range(self.config.gradient_steps):
-            batch = self.memory.sample(min(self.config.batch_size, stored))
-            observations, next_observations = self._inputs(batch.observations), self._inputs(batch.next_observations)
-            allowed = self.memory.next_masks
+            observations, actions, rewards, next_observations, dones, discounts, allowed = self._batch(
+                min(self.config.batch_size, stored)
+            )
             with torch.no_grad():  # double DQN: the online network picks (among allowed actions), the copy values
                 pick = self.q(next_observations).masked_fill(~allowed, -torch.inf).argmax(dim=1, keepdim=True)
-                best_next = target(next_observations).gather(1, pick)
-                goal = batch.rewards + batch.discounts * (1.0 - batch.dones) * best_next
-            value = self.q(observations).gather(1, batch.actions.long())
+                best_next = self.target(next_observations).gather(1, pick)
+                goal = rewards + discounts * (1.0 - dones) * best_next
+            value = self.q(observations).gather(1, actions)
             loss = nn.functional.smooth_l1_loss(value, goal)
             self.optimizer.zero_grad()
             loss.backward()
             self.optimizer.step()
+
+    # -- checkpoints -------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything the level needs to go on learning exactly as it would have (see :mod:`.checkpoint`)."""
+        memory = checkpoint.buffer_state(self.memory) if self.hindsight else self.memory.state_dict()
+        return {
+            "q": self.q.state_dict(), "target": self.target.state_dict(), "optimizer": self.optimizer.state_dict(),
+            "memory": memory, "rng": checkpoint.generator_state(self.rng), "episodes": self.episodes,
+            "steps": self.steps, "steps_since_learning": self.steps_since_learning,
+            "steps_since_target": self.steps_since_target, "recent": list(self.recent),
+        }  # fmt: skip
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.q.load_state_dict(state["q"])
+        self.target.load_state_dict(state["target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        if self.hindsight:
+            checkpoint.set_buffer_state(self.memory, state["memory"])
+        else:
+            self.memory.load_state_dict(state["memory"])
+        checkpoint.set_generator_state(self.rng, state["rng"])
+        self.episodes, self.steps = state["episodes"], state["steps"]
+        self.steps_since_learning, self.steps_since_target = state["steps_since_learning"], state["steps_since_target"]
+        self.recent.clear()
+        self.recent.extend(state["recent"])

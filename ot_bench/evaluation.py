@@ -86,7 +86,8 @@ def evaluate(agent: Any, envs: gym.Env | Sequence[gym.Env], seeds: Sequence[int]
     every episode, or :class:`PerEpisode`."""
     envs = [envs] if isinstance(envs, gym.Env) else list(envs)
     actor_for = agent.factory if isinstance(agent, PerEpisode) else (lambda episode, env: agent)
-    tallies = [_tally(episode) for episode in rollout(envs, actor_for, seeds)]
+    episodes = sorted(rollout(envs, actor_for, seeds), key=lambda episode: episode.number)
+    tallies = [_tally(episode) for episode in episodes]
     score = summarize(tallies)
     return Score(score["episodes"], score["success"], score["return"], score["steps"])
 

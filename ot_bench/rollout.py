@@ -90,23 +90,22 @@ def rollout(
     envs, seeds = list(envs), iter(seeds)
     running: dict[int, tuple[Episode, Any, Any]] = {}  # env index -> (episode, agent, observation)
     started = 0
-    finished: list[Episode] = []
 
-    def begin(index: int) -> None:
+    def begin(index: int) -> Iterator[Episode]:
+        """Start the next episode on env ``index``, if there is a next seed (one that is over at reset is done)."""
         nonlocal started
         for seed in seeds:
             env = envs[index]
             observation, info = env.reset(seed=seed)
             episode = Episode(started, seed, index, info=info, success=bool(info.get("is_success")))
             started += 1
-            if not episode.over:  # a goal reached at reset is an episode of no steps
+            if not episode.over:
                 running[index] = (episode, actor_for(episode, env), observation)
                 return
-            finished.append(episode)
+            yield episode  # a goal reached at reset: an episode of no steps
 
     for index in range(len(envs)):
-        begin(index)
-    yield from _drain(finished)
+        yield from begin(index)
     while running:
         order = sorted(running)
         actions = _actions([running[i][1] for i in order], [running[i][2] for i in order])
@@ -123,18 +122,12 @@ def rollout(
             if on_step is not None:
                 step = Step(observation, action, float(reward), next_observation, terminated, truncated, info, episode)
                 on_step(step)
-            if episode.over:
+            if episode.over:  # yielded before the env asks for its next seed, so a caller can stop the seeds
                 del running[index]
-                finished.append(episode)
-                begin(index)
+                yield episode
+                yield from begin(index)
             else:
                 running[index] = (episode, actor, next_observation)
-        yield from _drain(finished)
-
-
-def _drain(finished: list[Episode]) -> Iterator[Episode]:
-    while finished:
-        yield finished.pop(0)
 
 
 def _actions(actors: Sequence[Any], observations: Sequence[Any]) -> list[Any]:

@@ -10,6 +10,7 @@ from ot_bench import OptionPolicy, compose
 from ot_bench.baselines import LEARNERS, make_learner
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 from ot_bench.envs.football.observation import ownership_view
+from ot_bench.options import Choice, decide
 from ot_bench.validation import InvalidActionError
 
 # Tiny budgets: a few evaluations of a few episodes each.
@@ -127,6 +128,24 @@ def test_hac_acts_within_the_action_space():
         obs, *_ = env.step(action)
 
 
+def test_hac_s_subgoals_are_the_env_s_subgoal_space(monkeypatch):
+    learner = make_learner("hac", "stacking/stack-3", {"eval_episodes": 1})
+    space = learner.env.unwrapped.subgoal_space
+    assert np.array_equal(learner.subgoal_low, space.low) and np.array_equal(learner.subgoal_high, space.high)
+    assert np.array_equal(learner.levels[1].low, space.low) and learner.levels[1].high[-1] == np.float32(0.575)
+    from ot_bench.envs.stacking.env import StackEnv
+
+    built = StackEnv.__init__
+
+    def without_subgoals(self, *args, **kwargs):  # a world that does not say where its subgoals lie
+        built(self, *args, **kwargs)
+        del self.subgoal_space
+
+    monkeypatch.setattr(StackEnv, "__init__", without_subgoals)
+    with pytest.raises(ValueError, match="hac needs an env whose unwrapped world has subgoal_space"):
+        make_learner("hac", "stacking/stack-3", {"eval_episodes": 1})
+
+
 def test_hindsight_memory_keeps_each_transitions_discount():
     env = ot_bench.make("stacking/stack-1", level=2)
     config = DQNConfig(memory_size=100, batch_size=16, learn_every=10**9, learning_rate=0.0, gradient_steps=1)
@@ -180,7 +199,7 @@ def test_the_curve_records_training_success_and_promotion_follows_the_chosen_mea
     config = {"eval_every": 1_000, "eval_episodes": 3, "promote_on": "training", "promote_at": 0.0}
     learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(50_000)
     assert len(learner.learned) == 2 and all(0 <= point["train_success"] <= 1 for point in learner.curve)
-    assert learner.curve[-1]["composed_success"] != ""  # both levels promoted at once: the composed agent is scored
+    assert learner.curve[-1]["composed_success"] is not None  # both levels promoted at once: the composed agent scored
     with pytest.raises(ValueError, match="unknown promote_on 'luck'; valid: evaluation, training"):
         make_learner("ours", "craft/make-stick", {"promote_on": "luck"})
 
@@ -189,7 +208,7 @@ def test_bottom_up_composes_placements_that_are_no_tasks_of_their_own():
     config = {"eval_every": 500, "eval_episodes": 1, "promote_at": 0.0}  # every level promoted at once
     learner = make_learner("ovi", "stacking/stack-2", config, seed=0).learn(3_000)
     assert learner.learned == ["stack-2-place-0", "stack-2-place-1", "stack-2"]
-    assert learner.curve[-1]["composed_success"] != ""
+    assert learner.curve[-1]["composed_success"] is not None
 
 
 def test_level_policies_act_greedily_or_as_the_protocol_evaluates():
@@ -197,7 +216,11 @@ def test_level_policies_act_greedily_or_as_the_protocol_evaluates():
     learner.learn(1_000)
     env = gym.make(learner.world.env_id("make-stick"), **learner.config["env"])
     observation, _ = env.reset(seed=0)
-    greedy, evaluated = learner.level_policies(env), learner.level_policies(env, evaluation=True)
+    greedy, evaluated = learner.level_policies(env), learner.level_policies(env, rng=np.random.default_rng(0))
     assert set(greedy) == set(evaluated) == set(learner.agents) >= {"make-stick"}
-    assert len({greedy["make-stick"](observation) for _ in range(30)}) == 1
-    assert len({evaluated["make-stick"](observation) for _ in range(30)}) > 1  # epsilon 1: any allowed action
+
+    def ask(policy):  # as a learned option asks its policy
+        return decide([Choice(policy, observation, env.unwrapped)])[0]
+
+    assert len({ask(greedy["make-stick"]) for _ in range(30)}) == 1
+    assert len({ask(evaluated["make-stick"]) for _ in range(30)}) > 1  # epsilon 1: any allowed action

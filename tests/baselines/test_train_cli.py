@@ -25,13 +25,14 @@ def test_a_run_directory_records_config_curve_metrics_and_a_checkpoint(tmp_path,
     assert train("--budget", "3000", "--out", str(out), "--config", str(config_file)) == 0
     config = json.loads((out / "config.json").read_text())
     assert config["task"] == "craft/make-stick" and config["learner"] == "ours" and config["seed"] == 0
+    assert config["torch_threads"] == 1
     assert config["hyperparameters"]["gradient_steps"] == 2 and config["hyperparameters"]["memory_size"] == 2000
     assert config["git_commit"] and config["hardware"]["cpus"] and config["suite_version"]
     rows = (out / "curve.csv").read_text().splitlines()
     assert rows[0].startswith("env_steps,episodes,level,task,success") and len(rows) >= 3
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["env_steps"] >= 3000 and metrics["levels"] == 2 and "wall_clock_s" in metrics
-    assert (out / "checkpoint" / "learner.json").exists()
+    assert (out / "checkpoint" / "state.json").exists() and (out / "checkpoint" / "tensors.pt").exists()
     assert "ours on craft/make-stick, seed 0" in capsys.readouterr().out
 
 
@@ -46,7 +47,7 @@ def test_resume_continues_to_the_uninterrupted_curve(tmp_path, config_file):
 @pytest.mark.parametrize(
     ("argv", "expected"),
     [
-        (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: ours, ovi, flat-dqn, hac, her"),
+        (["--learner", "sarsa"], "unknown learner 'sarsa'; valid learners: flat-dqn, hac, her, ours, ovi"),
         (["--learner", "hac"], "learner 'hac' does not apply to the craft world; it learns in: stacking"),
         (["--budget", "0"], "invalid budget '0'"),
         (["--resume"], "nothing to resume"),

@@ -1,0 +1,132 @@
+"""The one checkpoint format of the reference learners: a learner's state as tensors, arrays and JSON, never a pickle.
+
+A learner's ``state_dict()`` is a nested dict whose leaves are tensors, numpy
+arrays or JSON values (numbers, strings, lists, the state of a random
+generator).  :func:`write` puts the tensors and arrays in ``tensors.pt`` (read
+back with ``torch.load(weights_only=True)``) and everything else in
+``state.json`` (tables keyed by numbers, an optimizer's state, go whole to
+``tensors.pt``), in one atomically replaced directory; :func:`read` returns the
+same nested dict.  The helpers turn what the learners hold (stable-baselines3's
+replay buffers, numpy and torch generators) into such state and back.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from ot_bench.io import atomic_directory, write_json
+
+STATE, TENSORS = "state.json", "tensors.pt"
+
+
+def write(path: str | Path, state: dict[str, Any]) -> None:
+    """Write ``state`` into the directory ``path``, replacing what was there only once all of it is written."""
+    tensors: dict[str, Any] = {}
+    with atomic_directory(Path(path)) as folder:
+        write_json(folder / STATE, _split(state, tensors))
+        torch.save(tensors, folder / TENSORS)
+
+
+def read(path: str | Path) -> dict[str, Any]:
+    """The state :func:`write` wrote into ``path``."""
+    path = Path(path)
+    if not (path / STATE).exists():
+        raise FileNotFoundError(f"{path} holds no checkpoint ({STATE} is missing)")
+    tensors = torch.load(path / TENSORS, weights_only=True)
+    return _joined(json.loads((path / STATE).read_text()), tensors)
+
+
+def _split(value: Any, tensors: dict[str, Any]) -> Any:
+    """``value`` with each tensor and array replaced by a reference into ``tensors``."""
+    if isinstance(value, torch.Tensor):
+        tensors[key := str(len(tensors))] = value.detach()
+        return {"__tensor__": key}
+    if isinstance(value, np.ndarray):
+        tensors[key := str(len(tensors))] = torch.from_numpy(np.ascontiguousarray(value))
+        return {"__array__": key}
+    if isinstance(value, dict) and not all(isinstance(k, str) for k in value):
+        tensors[key := str(len(tensors))] = value  # an optimizer's state, keyed by parameter number: torch keeps it
+        return {"__torch__": key}
+    if isinstance(value, dict):
+        return {k: _split(v, tensors) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_split(v, tensors) for v in value]
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, np.floating):
+        return float(value)
+    return value
+
+
+def _joined(value: Any, tensors: dict[str, Any]) -> Any:
+    if isinstance(value, dict):
+        if "__tensor__" in value:
+            return tensors[value["__tensor__"]]
+        if "__torch__" in value:
+            return tensors[value["__torch__"]]
+        if "__array__" in value:
+            return tensors[value["__array__"]].numpy()
+        return {k: _joined(v, tensors) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_joined(v, tensors) for v in value]
+    return value
+
+
+# -- random generators ---------------------------------------------------------------------------
+
+
+def global_numpy_state() -> list[Any]:
+    """numpy's global generator (stable-baselines3's buffers sample from it)."""
+    name, keys, pos, has_gauss, cached = np.random.get_state()
+    return [name, keys.tolist(), pos, has_gauss, cached]
+
+
+def set_global_numpy_state(state: list[Any]) -> None:
+    name, keys, pos, has_gauss, cached = state
+    np.random.set_state((name, np.asarray(keys, dtype=np.uint32), pos, has_gauss, cached))
+
+
+def generator_state(rng: np.random.Generator) -> dict[str, Any]:
+    return rng.bit_generator.state
+
+
+def set_generator_state(rng: np.random.Generator, state: dict[str, Any]) -> None:
+    rng.bit_generator.state = state
+
+
+# -- stable-baselines3's replay buffers -------------------------------------------------------------
+
+
+def buffer_state(buffer: Any) -> dict[str, Any]:
+    """A stable-baselines3 replay buffer's numeric arrays (dict-valued ones as a table) and counters.
+
+    Object arrays (HER's per-transition ``infos``) are left out: the worlds'
+    ``compute_reward`` does not read them.
+    """
+    arrays: dict[str, Any] = {}
+    counters: dict[str, Any] = {}
+    for name, value in vars(buffer).items():
+        if isinstance(value, np.ndarray) and value.dtype != object:
+            arrays[name] = value
+        elif isinstance(value, dict) and value and all(isinstance(v, np.ndarray) for v in value.values()):
+            arrays[name] = dict(value)
+        elif isinstance(value, (bool, int, np.integer, np.bool_)):
+            counters[name] = value
+    return {"arrays": arrays, "counters": counters}
+
+
+def set_buffer_state(buffer: Any, state: dict[str, Any]) -> None:
+    for name, value in state["arrays"].items():
+        target = getattr(buffer, name)
+        if isinstance(value, dict):
+            for key, array in value.items():
+                target[key][...] = array
+        else:
+            target[...] = value
+    for name, value in state["counters"].items():
+        setattr(buffer, name, value)
