@@ -7,6 +7,7 @@ import torch
 import ot_bench
 from ot_bench.baselines import LEARNERS, make_learner
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
+from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
 
 CRAFT_HIERARCHICAL = ["ours", "ovi"]  # her needs a goal-conditioned world
 FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2, "learn_every": 50, "memory_size": 2_000}
@@ -77,3 +78,31 @@ def test_once_every_level_is_learned_the_levels_keep_learning_in_turn_and_resume
     first = make_learner("ours", "craft/make-stick", config, seed=2).learn(4_000)
     first.save(tmp_path / "checkpoint")
     assert LEARNERS["ours"].load(tmp_path / "checkpoint").learn(6_000).curve == whole.curve
+
+
+@pytest.mark.parametrize("name", CRAFT_HIERARCHICAL)
+def test_evaluations_played_at_once_score_as_played_one_by_one(name):
+    config = {**FAST, "eval_epsilon": 0.3, "promote_at": 0.0, "refine": False}  # every level learned at once
+    learner = make_learner(name, "craft/make-stick", config, seed=2).learn(3_000)
+    seeds = EVALUATION_SEEDS[:12]
+
+    def composed(episode, env):
+        return learner.policy(env, rng=learner._episode_rng(episode.number))
+
+    one_env = [learner._make_env("make-stick")]
+    many_envs = [learner._make_env("make-stick") for _ in seeds]
+    at_once = evaluate(PerEpisode(composed), many_envs, seeds)
+    one_by_one = evaluate(PerEpisode(composed), one_env, seeds)
+    assert at_once == one_by_one and at_once.mean_steps > 0
+
+
+def test_n_envs_keeps_the_replay_ratio_and_counts_every_world_s_steps():
+    config = {**FAST, "learn_every": 4, "gradient_steps": 1, "eval_every": 10**9}
+    for n_envs in (1, 4):
+        learner = make_learner("ours", "craft/make-stick", {**config, "n_envs": n_envs}, seed=0).learn(2_000)
+        agent = learner.agents["make-stick"]
+        updates = agent.optimizer.state_dict()["state"][0]["step"]
+        assert agent.steps == learner.env_steps >= 2_000
+        assert int(updates) == pytest.approx(learner.env_steps / 4, abs=2)  # one update per 4 steps, all envs counted
+    with pytest.raises(ValueError, match="n_envs must be a whole number of envs, at least 1; got 0"):
+        make_learner("ours", "craft/make-stick", {"n_envs": 0})

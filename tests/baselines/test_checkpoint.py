@@ -1,0 +1,64 @@
+"""The one checkpoint format: a learner's nested state back as it was, tensors and optimizer state included, no pickle."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from torch import nn
+
+from ot_bench.baselines import checkpoint
+
+
+def test_a_nested_state_comes_back_as_it_was(tmp_path):
+    rng = np.random.default_rng(7)
+    rng.random(3)
+    state = {
+        "curve": [{"success": 0.5, "composed_success": None}],
+        "memory": {"arrays": {"observations": np.arange(6, dtype=np.float32).reshape(2, 3)}, "pos": 2},
+        "masks": np.array([True, False]),
+        "weights": torch.ones(2, 2),
+        "rng": checkpoint.generator_state(rng),
+        "count": np.int64(3),
+    }
+    checkpoint.write(tmp_path / "ck", state)
+    back = checkpoint.read(tmp_path / "ck")
+    assert back["curve"] == state["curve"] and back["count"] == 3 and back["memory"]["pos"] == 2
+    assert np.array_equal(back["memory"]["arrays"]["observations"], state["memory"]["arrays"]["observations"])
+    assert back["masks"].dtype == bool and np.array_equal(back["masks"], state["masks"])
+    assert torch.equal(back["weights"], state["weights"])
+    again = np.random.default_rng(0)
+    checkpoint.set_generator_state(again, back["rng"])
+    assert again.random() == rng.random()
+    json.loads((tmp_path / "ck" / checkpoint.STATE).read_text())  # plain JSON beside the tensors
+    torch.load(tmp_path / "ck" / checkpoint.TENSORS, weights_only=True)  # loadable without unpickling objects
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_an_optimizer_goes_on_exactly_as_it_would_have(tmp_path, fused):
+    torch.manual_seed(0)
+    x = torch.randn(8, 4)
+
+    def trained(model, optimizer, steps):
+        for _ in range(steps):
+            optimizer.zero_grad()
+            model(x).pow(2).sum().backward()
+            optimizer.step()
+
+    model = nn.Linear(4, 2)
+    optimizer = torch.optim.Adam(model.parameters(), lr=0.01, fused=fused)
+    trained(model, optimizer, 3)
+    checkpoint.write(tmp_path / "ck", {"model": model.state_dict(), "optimizer": optimizer.state_dict()})
+    state = checkpoint.read(tmp_path / "ck")
+    copy = nn.Linear(4, 2)
+    copy_optimizer = torch.optim.Adam(copy.parameters(), lr=0.01, fused=fused)
+    copy.load_state_dict(state["model"])
+    copy_optimizer.load_state_dict(state["optimizer"])
+    trained(model, optimizer, 3)
+    trained(copy, copy_optimizer, 3)
+    assert torch.equal(model.weight, copy.weight)
+
+
+def test_a_folder_without_a_checkpoint_is_refused(tmp_path):
+    with pytest.raises(FileNotFoundError, match="holds no checkpoint"):
+        checkpoint.read(tmp_path)
