@@ -54,14 +54,15 @@ class LevelPolicy:
     pass (``choose_many``): each choice with the options that can start in its
     world (where ``masked``), epsilon-greedy with ``epsilon`` (``None``: the
     agent's decayed exploration epsilon) drawing from its own policy's ``rng``.
+    Called on an observation alone, it chooses in ``world``.
     """
 
     def __init__(
         self, agent: SMDPDQN, templates: Sequence[OptionTemplate], masked: bool, epsilon: float | None = 0.0,
-        rng: np.random.Generator | None = None,
+        rng: np.random.Generator | None = None, world: Any = None,
     ) -> None:  # fmt: skip
         self.agent, self.templates, self.masked = agent, list(templates), masked
-        self.epsilon, self.rng = epsilon, rng
+        self.epsilon, self.rng, self.world = epsilon, rng, world
         self.primitives = [True] * (agent.n_actions - len(self.templates))
         self.batch_key = (id(agent), epsilon)  # one network, one exploration setting: one batch
 
@@ -72,7 +73,9 @@ class LevelPolicy:
         return np.array([t.precondition(world) for t in self.templates] + self.primitives, dtype=bool)
 
     def __call__(self, observation: Any) -> int:
-        raise TypeError("a level's policy chooses in a world: ask it through a Choice (see ot_bench.options.decide)")
+        if self.world is None:
+            raise TypeError("this level's policy has no world of its own: ask it through a Choice (ot_bench.options)")
+        return self.choose_many([Choice(self, observation, self.world)])[0]
 
     def choose_many(self, choices: Sequence[Choice]) -> list[int]:
         epsilon = self.agent.epsilon if self.epsilon is None else self.epsilon
@@ -263,13 +266,13 @@ class HierarchicalLearner(Learner):
         return gym.make(self.world.env_id(task), **self.config["env"])
 
     def _level_policy(
-        self, task: str, epsilon: float | None = 0.0, rng: np.random.Generator | None = None
+        self, task: str, epsilon: float | None = 0.0, rng: np.random.Generator | None = None, world: Any = None
     ) -> LevelPolicy:
         """A learned node's policy over its actions (templates, then primitives): greedy, or with ``epsilon``
         that often a random allowed action drawn from ``rng``."""
         agent, node = self.agents[task], self.hierarchy.node(task)
         templates = [self.world.template(subtask) for subtask in node.subtasks]
-        return LevelPolicy(agent, templates, self._masked, epsilon, rng)
+        return LevelPolicy(agent, templates, self._masked, epsilon, rng, world)
 
     def _evaluate(self, level: int, node: Node, callback: Callback | None) -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent."""
@@ -328,7 +331,7 @@ class HierarchicalLearner(Learner):
         """Each learned level's policy over its node's actions (templates, then primitives): greedy, or with
         ``rng`` as the protocol evaluates it (see :meth:`policy`)."""
         epsilon = self.config["eval_epsilon"] if rng is not None else 0.0
-        return {task: self._level_policy(task, epsilon, rng) for task in self.agents}
+        return {task: self._level_policy(task, epsilon, rng, env.unwrapped) for task in self.agents}
 
     # -- checkpoints -------------------------------------------------------------------------
 

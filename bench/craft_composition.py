@@ -26,11 +26,13 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from ot_bench.baselines import LEARNERS
 from ot_bench.envs.craft import CraftExpert
 from ot_bench.envs.craft.env import RULES
 from ot_bench.evaluation import EVALUATION_SEEDS
+from ot_bench.rollout import Step, rollout
 from ot_bench.wrappers import OptionPolicy, compose
 
 
@@ -49,17 +51,18 @@ def needed_items(task: str) -> set[int]:
 
 def play(act: Callable[[Any], Any], env: gym.Env, seed: int, stray: set[int]) -> dict[str, Any]:
     """One episode; what the world saw of it."""
-    observation, _ = env.reset(seed=seed)
-    world, first_item, strayed = env.unwrapped, None, False
-    while True:
-        observation, reward, terminated, truncated, _ = env.step(act(observation))
-        if world.last_gained and first_item is None:
-            first_item = world.elapsed_steps
-        strayed |= bool(stray & set(world.last_gained))
-        if terminated or truncated:
-            end = world.elapsed_steps
-            return {"success": reward > 0, "timeout": truncated and not reward > 0, "stray": strayed,
-                    "first_item": end if first_item is None else first_item, "end": end}  # fmt: skip
+    world, seen = env.unwrapped, {"first_item": None, "stray": False}
+
+    def watch(step: Step) -> None:
+        if world.last_gained and seen["first_item"] is None:
+            seen["first_item"] = world.elapsed_steps
+        seen["stray"] |= bool(stray & set(world.last_gained))
+
+    episode = next(rollout([env], lambda episode, env: act, [seed], watch))
+    success = episode.total > 0
+    end = episode.steps
+    return {"success": success, "timeout": episode.truncated and not success, "stray": seen["stray"],
+            "first_item": end if seen["first_item"] is None else seen["first_item"], "end": end}  # fmt: skip
 
 
 def composed_agent(checkpoint: Path) -> tuple[gym.Env, Callable[[Any], Any], list[int | None]]:
@@ -68,7 +71,7 @@ def composed_agent(checkpoint: Path) -> tuple[gym.Env, Callable[[Any], Any], lis
     learner = LEARNERS["ours"].load(checkpoint)
     root = learner.hierarchy.root
     env = gym.make(learner.world.env_id(root), **learner.config["env"])
-    policies = learner.level_policies(env, evaluation=True)
+    policies = learner.level_policies(env, rng=np.random.default_rng(learner.seed))
     n_subtasks, top, first_call = len(learner.hierarchy.node(root).subtasks), policies[root], [None]
 
     def watched(observation: Any) -> int:

@@ -32,6 +32,7 @@ from ot_bench.envs.football.expert import FootballExpert
 from ot_bench.envs.football.team import FootballTeamEnv, task_name
 from ot_bench.envs.football.templates import ATTACK_PHASES
 from ot_bench.registry import resolve
+from ot_bench.rollout import Step, rollout
 from ot_bench.wrappers import OptionTemplateWrapper
 
 NEAR_GOAL = 0.75
@@ -43,16 +44,8 @@ def attack_goals(difficulty: str, choose: Callable[[OptionTemplateWrapper], int]
     attack = task_name(difficulty, "attack")
     world, _ = resolve(f"football/{difficulty}")
     env = OptionTemplateWrapper(gym.make(world.env_id(attack)), f"football/{difficulty}", 2)
-    goals, steps = 0, 0
-    for episode in range(attacks):
-        env.reset(seed=episode)
-        done, info = False, {}
-        while not done:
-            _, _, terminated, truncated, info = env.step(choose(env))
-            steps += info["duration"]
-            done = terminated or truncated or bool(info.get("is_success"))
-        goals += bool(info.get("is_success"))
-    return goals, steps
+    episodes = list(rollout([env], lambda episode, env: lambda observation: choose(env), range(attacks)))
+    return sum(episode.success for episode in episodes), sum(episode.steps for episode in episodes)
 
 
 def attacks_from_kickoff(difficulty: str, choose: Callable[[OptionTemplateWrapper], int], attacks: int) -> str:
@@ -63,20 +56,24 @@ def attacks_from_kickoff(difficulty: str, choose: Callable[[OptionTemplateWrappe
 
 def expert_goals(difficulty: str, games: int) -> list[tuple[int, float]]:
     """(steps since the team won the ball, ball x then) for each goal of the scripted expert in ``games`` games."""
-    goals = []
-    for seed in range(games):
-        env = FootballTeamEnv(difficulty)
-        env.reset(seed=seed)
-        expert, had_ball, won_at, won_x, scored = FootballExpert(env), True, 0, 0.0, 0
-        terminated = False
-        while not terminated:
-            if env.in_possession() and not had_ball:
-                won_at, won_x = env.game.steps, float(env.game.ball[0])
-            had_ball = env.in_possession()
-            _, _, terminated, _, info = env.step(expert.act())
-            if info["score"][0] > scored:
-                scored = info["score"][0]
-                goals.append((env.game.steps - won_at, won_x))
+    return [goal for seed in range(games) for goal in _expert_game_goals(difficulty, seed)]
+
+
+def _expert_game_goals(difficulty: str, seed: int) -> list[tuple[int, float]]:
+    env = FootballTeamEnv(difficulty)
+    expert, won, goals = FootballExpert(env), {"had_ball": True, "at": 0, "x": 0.0}, []
+
+    def act(observation: object) -> object:
+        if env.in_possession() and not won["had_ball"]:
+            won.update(at=env.game.steps, x=float(env.game.ball[0]))
+        won["had_ball"] = env.in_possession()
+        return expert.act()
+
+    def scored(step: Step) -> None:
+        if step.info["score"][0] > len(goals):
+            goals.append((env.game.steps - won["at"], won["x"]))
+
+    next(rollout([env], lambda episode, env: act, [seed], scored))
     return goals
 
 
@@ -88,17 +85,15 @@ def attack_choices(learner_name: str, checkpoint: Path, games: int) -> tuple[Cou
     env = gym.make(learner.world.env_id(root), **learner.config["env"])
     attack = learner.level_policies(env)[learner.hierarchy.node(root).subtasks[0]]
     agent, world = learner.policy(env), env.unwrapped
-    near, elsewhere, scores = Counter(), Counter(), []
-    for seed in range(games):
-        observation, _ = env.reset(seed=seed)
-        done, info = False, {}
-        while not done:
-            if world.in_possession():
-                picks = near if world.game.ball[0] > NEAR_GOAL else elsewhere
-                picks[ATTACK_PHASES[attack(observation)]] += 1
-            observation, _, terminated, truncated, info = env.step(agent.act(observation))
-            done = terminated or truncated
-        scores.append(tuple(info["score"]))
+    near, elsewhere = Counter(), Counter()
+
+    def act(observation: object) -> object:
+        if world.in_possession():
+            picks = near if world.game.ball[0] > NEAR_GOAL else elsewhere
+            picks[ATTACK_PHASES[attack(observation)]] += 1
+        return agent.act(observation)
+
+    scores = [tuple(episode.info["score"]) for episode in rollout([env], lambda episode, env: act, range(games))]
     return near, elsewhere, scores
 
 

@@ -18,8 +18,10 @@ from . import __version__, records
 from .agents import PROTOCOLS
 from .data import load_toml
 from .io import atomic_write, safe_filename, write_json
+from .learners import learner_class, learner_names
 from .registry import UnknownNameError, World, make, resolve, worlds
 from .regression import TESTS
+from .rollout import Episode, Step, rollout
 from .runs import RunDirectory
 from .sweep import BACKENDS
 
@@ -53,6 +55,7 @@ _positive = _number(int, lambda v: v > 0, "budget", "a positive number of enviro
 _seconds = _number(float, lambda v: v > 0, "time", "a positive number of seconds")
 _tolerance = _number(float, lambda v: v >= 0, "tolerance", "a non-negative number")
 _jobs = _number(int, lambda v: v > 0, "--jobs", "a positive number of processes")
+_threads = _number(int, lambda v: v > 0, "--torch-threads", "a positive number of threads")
 
 
 def _gif_path(text: str) -> Path:
@@ -68,6 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ot-bench", description="Benchmark environments for hierarchical RL with option templates.")
     parser.add_argument("--version", action="version", version=f"ot-bench {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_Parser)
+    known = ", ".join(learner_names())  # their names only: no learner is imported to build the parser
 
     listing = commands.add_parser("list", help="environments, tasks, hierarchy levels and their templates")
     listing.add_argument("world", nargs="?", help="only this world (e.g. craft)")
@@ -85,12 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-steps", type=_positive, metavar="N", help="stop after N primitive steps (football: 300 are 30 s)"
     )
 
-    train = commands.add_parser("train", help="train a reference learner on a task, into a run directory")
+    train = commands.add_parser("train", help="train a learner on a task, into a run directory")
     train.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/make-bridge")
-    train.add_argument(
-        "--learner", required=True,
-        help="ours (option templates, top-down), ovi (bottom-up), flat-dqn, hac (stacking) or her (stacking)",
-    )  # fmt: skip
+    train.add_argument("--learner", required=True, help=f"the learner: {known}, or one a package registers")
     train.add_argument("--seed", type=_seed, default=0, help="run seed (default 0)")
     train.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps, all levels (1M)")
     train.add_argument("--out", type=Path, help="run directory (default runs/WORLD-TASK/LEARNER/seedS)")
@@ -99,6 +100,10 @@ def build_parser() -> argparse.ArgumentParser:
         "name of a shipped one: ci (the CI reference's)",
     )  # fmt: skip
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    train.add_argument(
+        "--torch-threads", type=_threads, metavar="N",
+        help="torch's intra-op threads (default 1, or on --resume the run's own; config.json records it)",
+    )  # fmt: skip
 
     evaluate = commands.add_parser("evaluate", help="score your agent on a task's protocol and see where it ranks")
     evaluate.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/get-gold")
@@ -117,6 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--code-commit", default="", help="the agent code's commit, for the record")
     evaluate.add_argument("--marl-eval", type=Path, metavar="FILE", help="also write the record as marl-eval JSON")
     evaluate.add_argument("--runs", nargs="+", type=Path, default=[], help="more of your runs to rank beside it")
+    evaluate.add_argument(
+        "--torch-threads", type=_threads, default=1, metavar="N",
+        help="torch's intra-op threads while a learner trains here (the learning protocol; default 1)",
+    )  # fmt: skip
 
     leaderboard = commands.add_parser("leaderboard", help="ranked tables of the entries and your runs")
     leaderboard.add_argument("task", nargs="?", metavar="TASK", help="WORLD/TASK or WORLD (default: all with entries)")
@@ -149,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep = commands.add_parser("sweep", help="train a grid of tasks x learners x seeds into run directories")
     sweep.add_argument("--tasks", nargs="+", required=True, metavar="TASK", help="WORLD/TASK ids, or WORLD for all")
-    sweep.add_argument("--learners", nargs="+", required=True, metavar="LEARNER", help="ours, ovi, flat-dqn, hac, her")
+    sweep.add_argument("--learners", nargs="+", required=True, metavar="LEARNER", help=f"registered learners: {known}")
     sweep.add_argument("--seeds", nargs="+", type=_seed, default=[0, 1, 2, 3, 4], help="run seeds (0 1 2 3 4)")
     sweep.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps per run (1M)")
     sweep.add_argument(
@@ -158,10 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     sweep.add_argument("--out", type=Path, default=Path("runs"), help="where the run directories go (runs/)")
     sweep.add_argument("--jobs", type=_jobs, help="runs at once here (default: one per core)")
+    sweep.add_argument("--torch-threads", type=_threads, default=1, metavar="N", help="torch's threads per run (1)")
     sweep.add_argument("--backend", choices=BACKENDS, default="local", help="local processes, or a Ray cluster")
     sweep.add_argument("--address", help="the Ray cluster's address (ray.init(address=...); default: a local Ray)")
 
-    reproduce = commands.add_parser("reproduce", help="the seed paper's comparisons: train, submit, the results page")
+    reproduce = commands.add_parser("reproduce", help="the paper's comparisons: train, submit, the results page")
     reproduce.add_argument("suite", metavar="SUITE", help="craft, stacking, football, ci (the CI reference) or all")
     reproduce.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="run directories (runs/reproduce)")
     reproduce.add_argument(
@@ -174,6 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     reproduce.add_argument("--no-train", action="store_true", help="only submit finished runs and write the page")
     reproduce.add_argument("--jobs", type=_jobs, help="runs at once here (default: one per core)")
+    reproduce.add_argument("--torch-threads", type=_threads, default=1, metavar="N", help="torch's threads per run (1)")
     reproduce.add_argument("--backend", choices=BACKENDS, default="local", help="local processes, or a Ray cluster")
     reproduce.add_argument("--address", help="the Ray cluster's address")
     return parser
@@ -229,55 +240,63 @@ def cmd_demo(args: argparse.Namespace) -> int:
     env = make(args.task, level=args.level, render_mode=render_mode)
     expert = world.expert(env)
     names = getattr(env, "action_names", None) or getattr(env.unwrapped, "action_names", None)
-    observation, _ = env.reset(seed=args.seed)
     where = f" at level {args.level} ({env.node.task})" if args.level else ""
     say = (lambda *a: None) if args.quiet else print
     say(f"{args.task}{where}, seed {args.seed}: the scripted expert plays")
-    frames = [env.render()]
-    if render_mode == "ansi":
-        say(frames[0])
-    total, steps, info = 0.0, 0, {}
-    terminated = truncated = False
-    # Goal-conditioned worlds never terminate: the demo stops at the first success.
-    limit = args.max_steps or float("inf")
-    while not (terminated or truncated or info.get("is_success")) and env.unwrapped.elapsed_steps < limit:
-        action = expert.act(observation)
-        observation, reward, terminated, truncated, info = env.step(action)
-        total += reward
-        steps += 1
+    frames: list = []
+
+    def first_frame(episode: Episode) -> None:
         frames.append(env.render())
+        if render_mode == "ansi":
+            say(frames[0])
+
+    def show(step: Step) -> None:
+        frames.append(env.render())
+        decisions, info, reward = step.episode.decisions, step.info, step.reward
         if names is not None:
             duration = f" ({info['duration']} steps)" if info.get("duration", 1) != 1 else ""
-            say(f"  {steps:4d}  {names[action]}{duration}" + (f"  reward {reward:g}" if reward else ""))
-        elif steps % 25 == 0 or info.get("is_success"):
-            say(f"  {steps:4d}  action {np.array2string(np.asarray(action), precision=2)}  reward {reward:g}")
+            say(f"  {decisions:4d}  {names[step.action]}{duration}" + (f"  reward {reward:g}" if reward else ""))
+        elif decisions % 25 == 0 or info.get("is_success"):
+            say(f"  {decisions:4d}  action {np.array2string(np.asarray(step.action), precision=2)}  reward {reward:g}")
+
+    episode = next(rollout([env], lambda episode, env: expert, [args.seed], show, args.max_steps, first_frame))
     if render_mode == "ansi":
         say(frames[-1])
-    stopped = not (terminated or truncated or info.get("is_success"))  # the loop ended at --max-steps
-    outcome = "solved" if info.get("is_success") else ("truncated" if truncated else "stopped" if stopped else "ended")
+    info = episode.info
+    outcome = (
+        "solved" if episode.success else "truncated" if episode.truncated else "stopped" if episode.stopped else "ended"
+    )
     score = f", score {info['score'][0]}-{info['score'][1]}" if "score" in info else ""
-    print(f"{outcome} in {env.unwrapped.elapsed_steps} primitive steps ({steps} decisions), return {total:g}{score}")
+    print(
+        f"{outcome} in {episode.steps} primitive steps ({episode.decisions} decisions), return {episode.total:g}{score}"
+    )
     if args.gif:
         _save_gif(frames, args.gif, fps=env.metadata.get("render_fps", 8))
         print(f"saved {args.gif}")
     env.close()
-    return 0 if info.get("is_success") or stopped else 1  # a demo cut short at --max-steps is no failure
+    return 0 if episode.success or episode.stopped else 1  # a demo cut short at --max-steps is no failure
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .baselines import LEARNERS, make_learner
-
     world, task = resolve(args.task)
-    overrides = _read_config(args.config) if args.config else {}
-    learner = make_learner(args.learner, args.task, overrides, args.seed)
+    cls = learner_class(args.learner)
+    import torch  # once the learner is known: an unknown name is refused without loading torch
+
     out = args.out or Path("runs") / f"{world.name}-{task}" / args.learner / f"seed{args.seed}"
-    config = {"task": args.task, "learner": args.learner, "seed": args.seed, "hyperparameters": learner.config}
-    run = RunDirectory.create(out, config, resume=args.resume)
+    saved = RunDirectory(out).config if args.resume and (out / "config.json").exists() else {}
+    threads = _torch_threads(args.torch_threads, saved, out)
+    torch.set_num_threads(threads)  # before the learner builds anything
+    overrides = _read_config(args.config) if args.config else {}
+    learner = cls(args.task, overrides, args.seed)
+    config = {"task": args.task, "learner": args.learner, "seed": args.seed, "torch_threads": threads}
+    if saved and "torch_threads" not in saved:  # a run from before config.json kept the count: any continues it
+        del config["torch_threads"]
+    run = RunDirectory.create(out, {**config, "hyperparameters": learner.config}, resume=args.resume)
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume and run.checkpoint.exists():
-        learner = LEARNERS[args.learner].load(run.checkpoint)
+        learner = cls.load(run.checkpoint)
         kept = run.timing()
     bar = tqdm(total=args.budget, initial=min(learner.env_steps, args.budget), unit="step", dynamic_ncols=True)
     started = time.perf_counter()
@@ -319,6 +338,21 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _torch_threads(asked: int | None, saved: dict, out: Path) -> int:
+    """torch's intra-op threads for a train run: ``asked``, else the resumed run's (``saved``: its config), else 1.
+
+    A run keeps one count, as it keeps its hyperparameters: its steps per second and, through the order of
+    floating-point sums, its curve depend on it.  So a resume asking for another count is refused.
+    """
+    kept = saved.get("torch_threads")
+    if asked is not None and kept is not None and asked != kept:
+        raise ValueError(
+            f"cannot resume {out}: it trains with --torch-threads {kept}, not {asked}; leave the option out to keep "
+            f"its {kept}"
+        )
+    return asked or kept or 1
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from .agents import AgentError, Evaluation, build, load_factory, protocol_of
 
@@ -333,6 +367,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     finally:
         probe.close()
     kind = protocol_of(agent, args.protocol)
+    if kind == "learning":  # the agent trains in this process: torch on one core unless asked otherwise
+        import torch
+
+        torch.set_num_threads(args.torch_threads)
     protocol = world.protocol_of(name) if args.budget is None else replace(world.protocol_of(name), budget=args.budget)
     seeds = args.seeds or ([0] if kind == "policy" else [0, 1, 2])
     out = args.out or Path("runs") / "evaluate" / f"{world.name}-{name}" / f"{safe_filename(method)}.json"
@@ -437,7 +475,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .leaderboard.board import config_file
 
     config = config_file(args.config) if args.config else None
-    cells, left_out = grid(tasks, args.learners, args.seeds, args.budget, args.out, config)
+    cells, left_out = grid(tasks, args.learners, args.seeds, args.budget, args.out, config, args.torch_threads)
     for reason in left_out:
         print(f"left out: {reason}")
     print(f"{len(cells)} runs into {args.out} ({args.backend}); finished ones are skipped, interrupted ones resume")
@@ -463,7 +501,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             own = "".join(f", {learner} {budget:,}" for learner, budget in suite.budgets)
             print(f"{name}: {', '.join(suite.learners)} on {', '.join(suite.task_ids)}, {suite.seeds} seeds, "
                   f"{suite.budget:,} steps each{own}, into {args.out}")  # fmt: skip
-            results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result)
+            results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result,
+                                      torch_threads=args.torch_threads)  # fmt: skip
             failed += sum(r.status == "failed" for r in results)
         written, waiting = reproduce.submit(suite, args.out, args.to)
         for path in written:

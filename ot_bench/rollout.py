@@ -79,13 +79,15 @@ def rollout(
     seeds: Iterable[int | None],
     on_step: Callable[[Step], None] | None = None,
     max_steps: int | None = None,
+    on_start: Callable[[Episode], None] | None = None,
 ) -> Iterator[Episode]:
     """Play one episode per seed of ``seeds`` on ``envs``, all of them at once; yield each episode as it ends.
 
     ``seeds`` may be lazy (a generator): an env asks for the next seed when its
     episode ends (in env order), and no new episode starts once the seeds run out,
     so a learner can stop starting episodes and let the running ones finish.
-    ``None`` resets an env from its own generator.
+    ``None`` resets an env from its own generator.  ``on_start`` sees each episode
+    right after its reset, ``on_step`` each step.
     """
     envs, seeds = list(envs), iter(seeds)
     running: dict[int, tuple[Episode, Any, Any]] = {}  # env index -> (episode, agent, observation)
@@ -99,6 +101,8 @@ def rollout(
             observation, info = env.reset(seed=seed)
             episode = Episode(started, seed, index, info=info, success=bool(info.get("is_success")))
             started += 1
+            if on_start is not None:
+                on_start(episode)
             if not episode.over:
                 running[index] = (episode, actor_for(episode, env), observation)
                 return
