@@ -96,8 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--budget", type=_positive, default=1_000_000, help="environment steps, all levels (1M)")
     train.add_argument("--out", type=Path, help="run directory (default runs/WORLD-TASK/LEARNER/seedS)")
     train.add_argument(
-        "--config", metavar="FILE", help="a TOML or JSON file of hyperparameters overriding the defaults, or the "
-        "name of a shipped one: ci (the CI reference's)",
+        "--config", metavar="FILE", help="a TOML or JSON file of hyperparameters overriding the defaults, a run's "
+        "config.json (replays its settings, every node's), or the name of a shipped one: ci (the CI reference's)",
     )  # fmt: skip
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     train.add_argument(
@@ -289,11 +289,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     threads = _torch_threads(args.torch_threads, saved, out)
     torch.set_num_threads(threads)  # before the learner builds anything
     overrides = _read_config(args.config) if args.config else {}
+    if "hyperparameters" in overrides and "learner" in overrides:  # a run's config.json: replay its settings
+        if overrides["learner"] != args.learner:
+            raise ValueError(
+                f"--config {args.config} records a run of {overrides['learner']!r}, not {args.learner!r}: "
+                f"replay it with --learner {overrides['learner']}"
+            )
+        overrides = overrides["hyperparameters"]
     learner = cls(args.task, overrides, args.seed)
     config = {"task": args.task, "learner": args.learner, "seed": args.seed, "torch_threads": threads}
     if saved and "torch_threads" not in saved:  # a run from before config.json kept the count: any continues it
         del config["torch_threads"]
-    run = RunDirectory.create(out, {**config, "hyperparameters": learner.config}, resume=args.resume)
+    run = RunDirectory.create(out, {**config, "hyperparameters": learner.recorded_config()}, resume=args.resume)
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume and run.checkpoint.exists():
         learner = cls.load(run.checkpoint)

@@ -1,4 +1,4 @@
-"""The one checkpoint format: a learner's nested state back as it was, tensors and optimizer state included, no pickle."""
+"""The one checkpoint format: a learner's nested state back as it was, optimizer state included, and no pickle."""
 
 import json
 

@@ -1,6 +1,8 @@
 """`ot-bench train`: a run directory that resumes to the uninterrupted curve; bad input is one line, exit 2."""
 
 import json
+import os
+import subprocess
 
 import pytest
 
@@ -68,3 +70,28 @@ def test_an_existing_run_is_not_overwritten(tmp_path, config_file, capsys):
     assert train("--budget", "1000", "--out", str(out), "--config", str(config_file)) == 2
     assert "already holds a run: pass --resume" in capsys.readouterr().err
     assert (out / "curve.csv").read_text() == before
+
+
+def test_a_run_s_config_json_replays_it_with_every_node_s_settings(tmp_path):
+    """Football's nodes learn with the world's Table 10: fed back, a record must not flatten them to the top level's."""
+    short = tmp_path / "short.json"
+    short.write_text(json.dumps({"eval_every": 2_000, "eval_episodes": 1, "n_envs": 1}))
+    first, replay = tmp_path / "first", tmp_path / "replay"
+    command = ["ot-bench", "train", "football/hard", "--learner", "ours", "--budget", "4000", "--seed", "3"]
+    environment = {**os.environ, "TQDM_DISABLE": "1"}
+    subprocess.run([*command, "--config", str(short), "--out", str(first)], check=True, env=environment)
+    recorded = json.loads((first / "config.json").read_text())["hyperparameters"]
+    top, nodes = recorded["learning_rate"], recorded["nodes"]
+    assert nodes["hard-attack"]["learning_rate"] == 0.005 != top  # Table 10's, not the top level's
+    assert nodes["hard-attack"]["learn_every"] == 30_000 and nodes["hard-attack"]["level_steps"] == 1_800_000
+    subprocess.run(
+        [*command, "--config", str(first / "config.json"), "--out", str(replay)], check=True, env=environment
+    )
+    assert json.loads((replay / "config.json").read_text())["hyperparameters"] == recorded
+    curve = (first / "curve.csv").read_bytes()
+    assert curve == (replay / "curve.csv").read_bytes() and len(curve.splitlines()) >= 2
+    refused = subprocess.run(
+        ["ot-bench", "train", "football/hard", "--learner", "ovi", "--config", str(first / "config.json"),
+         "--out", str(tmp_path / "other")], capture_output=True, text=True, env=environment,
+    )  # fmt: skip
+    assert refused.returncode == 2 and "records a run of 'ours', not 'ovi'" in refused.stderr
