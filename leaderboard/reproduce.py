@@ -81,14 +81,15 @@ def figures() -> list[dict[str, str]]:
 
 def train(
     suite: Suite, out: str | os.PathLike, jobs: int | None = None, backend: str = "local", address: str | None = None,
-    on_result: Callable[[Result], None] = lambda result: None,
+    on_result: Callable[[Result], None] = lambda result: None, torch_threads: int = 1,
 ) -> list[Result]:  # fmt: skip
-    """Run the suite's grid into ``out`` (``OUT/SUITE/WORLD-TASK/LEARNER/seedS``)."""
+    """Run the suite's grid into ``out`` (``OUT/SUITE/WORLD-TASK/LEARNER/seedS``), each run with ``torch_threads``
+    torch threads."""
     config = board.config_file(suite.config) if suite.config is not None else None
     cells = []
     for learner in suite.learners:
         some, left_out = grid(suite.task_ids, [learner], range(suite.seeds), suite.budget_of(learner),
-                              Path(out) / suite.name, config)  # fmt: skip
+                              Path(out) / suite.name, config, torch_threads)  # fmt: skip
         if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
             raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
         cells += some

@@ -8,6 +8,7 @@ __version__ = "0.1.0"
 __url__ = "https://github.com/ot-bench/ot-bench"  # the project's home: records link the code they ran
 
 from . import envs
+from .learners import register_learner
 from .options import ClosedLoopTemplate, InstantTemplate, LearnedOption, OptionTemplate
 from .registry import make, resolve, task_ids
 from .wrappers import OptionPolicy, OptionTemplateWrapper, compose
@@ -22,6 +23,7 @@ __all__ = [
     "compose",
     "envs",
     "make",
+    "register_learner",
     "resolve",
     "task_ids",
 ]

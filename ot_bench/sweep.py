@@ -1,7 +1,8 @@
 """Sweeps: a grid of (task, learner, seed) trained into run directories, here or on a Ray cluster.
 
 Each cell is one ``ot-bench train`` process with one thread (so a pool of N
-cells keeps N cores busy, no more) writing ``OUT/WORLD-TASK/LEARNER/seedS``.
+cells keeps N cores busy, no more; ``torch_threads`` lets torch use more)
+writing ``OUT/WORLD-TASK/LEARNER/seedS``.
 A cell whose run is finished at the asked budget is skipped; an interrupted
 one, or one finished at a smaller budget, resumes from its checkpoint.  With
 ``backend="ray"`` the same cells run as Ray tasks (``pip install
@@ -20,6 +21,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from .learners import ENVIRONMENT as LEARNERS_ENVIRONMENT
+from .learners import check_world, learner_class, portable_spec
 from .registry import resolve
 
 BACKENDS = ("local", "ray")
@@ -35,6 +38,8 @@ class Cell:
     budget: int
     out: Path
     config: Path | None = None  # hyperparameters overriding the learner's defaults (ot-bench train --config)
+    torch_threads: int = 1  # torch's intra-op threads (ot-bench train --torch-threads)
+    learner_spec: str | None = None  # "module:Class" of a learner registered in the sweep's process, else None
 
     @property
     def name(self) -> str:
@@ -55,6 +60,7 @@ class Cell:
     def command(self) -> list[str]:
         command = [sys.executable, "-m", "ot_bench.cli", "train", self.task, "--learner", self.learner]
         command += ["--seed", str(self.seed), "--budget", str(self.budget), "--out", str(self.out)]
+        command += ["--torch-threads", str(self.torch_threads)]
         if self.config is not None:
             command += ["--config", str(self.config)]
         return command + (["--resume"] if self.state() == "resume" else [])
@@ -69,28 +75,28 @@ class Result:
 
 def grid(
     tasks: Sequence[str], learners: Sequence[str], seeds: Sequence[int], budget: int, out: str | os.PathLike,
-    config: str | os.PathLike | None = None,
+    config: str | os.PathLike | None = None, torch_threads: int = 1,
 ) -> tuple[list[Cell], list[str]]:  # fmt: skip
     """The cells of the sweep, and the (task, learner) pairs left out because the learner does not apply to the
-    task's world (each as a sentence); an unknown task or learner is a ValueError naming the valid ones."""
-    from .baselines import LEARNERS
-    from .baselines.learner import default_config
-
-    unknown = [name for name in learners if name not in LEARNERS]
-    if unknown:
-        raise ValueError(f"unknown learner {unknown[0]!r}; valid learners: {', '.join(LEARNERS)}")
+    task's world (each as a sentence); an unknown task or learner is a ValueError naming the valid ones.
+    Learners are looked up in :mod:`ot_bench.learners`; ``torch_threads`` is each run's ``--torch-threads``."""
+    specs = {}
+    for learner in learners:
+        learner_class(learner)  # an unknown name lists the valid ones
+        specs[learner] = portable_spec(learner)  # each cell trains in a process of its own
     cells, left_out = [], []
     for task in tasks:
         world, name = resolve(task)
         for learner in learners:
             try:
-                default_config(LEARNERS[learner].families, world.name, learner)
+                check_world(learner, world.name)
             except ValueError as reason:
                 left_out.append(f"{task} {learner}: {reason}")
                 continue
             for seed in seeds:
                 folder = Path(out) / f"{world.name}-{name}" / learner / f"seed{seed}"
-                cells.append(Cell(task, learner, seed, budget, folder, Path(config).resolve() if config else None))
+                file = Path(config).resolve() if config else None
+                cells.append(Cell(task, learner, seed, budget, folder, file, torch_threads, specs[learner]))
     return cells, left_out
 
 
@@ -99,6 +105,9 @@ def run_cell(cell: Cell) -> Result:
     if cell.state() == "done":
         return Result(cell, "skipped", "finished already")
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "TQDM_DISABLE": "1"}
+    if cell.learner_spec is not None:  # registered in the sweep's process: the cell's must be told of it
+        told = [environment.get(LEARNERS_ENVIRONMENT, ""), f"{cell.learner}={cell.learner_spec}"]
+        environment[LEARNERS_ENVIRONMENT] = ",".join(filter(None, told))
     finished = subprocess.run(cell.command(), env=environment, capture_output=True, text=True)
     lines = (finished.stdout if finished.returncode == 0 else finished.stderr).strip().splitlines()
     return Result(cell, "trained" if finished.returncode == 0 else "failed", lines[-1] if lines else "")

@@ -100,6 +100,16 @@ def test_the_cli_works_from_the_installed_wheel(installed, tmp_path):
     shipped = {path.stem for path in (ROOT / "leaderboard" / "entries" / "craft" / "get-gold").glob("*.json")}
     assert shipped and all(method in board.stdout for method in shipped), board.stdout
 
+    with zipfile.ZipFile(installed.wheel) as wheel:  # the learners' entry points travel in the wheel's metadata
+        (points,) = [name for name in wheel.namelist() if name.endswith(".dist-info/entry_points.txt")]
+        offered = configparser.ConfigParser()
+        offered.read_string(wheel.read(points).decode())
+    learners = dict(offered["ot_bench.learners"])
+    assert set(learners) == {"ours", "ovi", "flat-dqn", "hac", "her"}
+    assert learners["hac"] == "ot_bench.baselines.hac:HAC", learners
+    help_text = installed.run(["ot-bench", "train", "--help"], cwd=tmp_path)
+    assert help_text.returncode == 0 and all(name in help_text.stdout for name in learners), help_text.stdout
+
     demo = installed.run(["ot-bench", "demo", "craft/get-gold", "--quiet"], cwd=tmp_path)
     assert demo.returncode == 0, demo.stdout[-2000:] + demo.stderr[-2000:]
     assert list(tmp_path.iterdir()) == []  # nothing written where the user stands
