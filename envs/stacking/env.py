@@ -55,6 +55,12 @@ class StackEnv(gym.Env):
     velocities by 1000 (m/s, rad/s): a sane simulation stays far inside.  ``achieved_goal``: the positions
     of all blocks (``3 N``); ``desired_goal``: their tower positions.
 
+    ``subgoal_space`` (an attribute, not part of the observation): the box
+    (``Box``, float32, ``3 + 3 N``) of the positions the gripper and the blocks
+    can be brought to, where a hierarchical learner's subgoals lie (``hac``'s):
+    the gripper's workspace, then per block the start area in x and y and in z
+    from resting on the table to the top of an N-block tower.
+
     ## Rewards
 
     Sparse (default): 1 when every block is within 0.05 m of its goal, else
@@ -125,6 +131,14 @@ class StackEnv(gym.Env):
             }
         )
         self.action_space = spaces.Box(-1.0, 1.0, (4,), dtype=np.float32)
+        workspace, blocks, table = SPEC["workspace"], SPEC["blocks"], SPEC["table"]["height"]
+        block_low = [*blocks["start_low"], table + blocks["half_size"]]
+        block_high = [*blocks["start_high"], table + blocks["half_size"] * (2 * n_blocks + 1)]  # the tower's top
+        self.subgoal_space = spaces.Box(
+            np.array(workspace["low"] + block_low * n_blocks, dtype=np.float32),
+            np.array(workspace["high"] + block_high * n_blocks, dtype=np.float32),
+            dtype=np.float32,
+        )
         self._renderer = None
 
     @property

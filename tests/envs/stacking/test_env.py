@@ -70,6 +70,18 @@ def test_spaces_and_layout():
     assert not info["is_success"]
 
 
+@pytest.mark.parametrize("n_blocks", [3, 4])
+def test_the_subgoal_space_is_the_gripper_workspace_then_each_block_up_to_a_tower(n_blocks):
+    space = StackEnv(n_blocks=n_blocks).subgoal_space
+    tower_top = {3: 0.575, 4: 0.625}[n_blocks]  # the table (0.4) + (n + 1/2) blocks of 5 cm: just over the tower
+    low = [1.05, 0.4, 0.435] + [1.1, 0.5, 0.425] * n_blocks
+    high = [1.55, 1.1, 0.75] + [1.5, 1.0, tower_top] * n_blocks
+    assert isinstance(space, gym.spaces.Box) and space.dtype == np.float32 and space.shape == (3 + 3 * n_blocks,)
+    np.testing.assert_array_equal(space.low, np.array(low, dtype=np.float32))
+    np.testing.assert_array_equal(space.high, np.array(high, dtype=np.float32))
+    assert StackEnv(n_blocks=n_blocks, place=1).subgoal_space == space  # the placements' envs share it
+
+
 def test_compute_reward_is_vectorized_sparse_and_dense():
     env = StackEnv(2)
     env.reset(seed=0)
