@@ -300,7 +300,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     config = {"task": args.task, "learner": args.learner, "seed": args.seed, "torch_threads": threads}
     if saved and "torch_threads" not in saved:  # a run from before config.json kept the count: any continues it
         del config["torch_threads"]
-    run = RunDirectory.create(out, {**config, "hyperparameters": learner.recorded_config()}, resume=args.resume)
+    recorded = learner.recorded_config() if hasattr(learner, "recorded_config") else learner.config  # a user's own
+    run = RunDirectory.create(out, {**config, "hyperparameters": recorded}, resume=args.resume)
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume and run.checkpoint.exists():
         learner = cls.load(run.checkpoint)

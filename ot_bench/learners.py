@@ -6,7 +6,8 @@ A learner is a class built as ``cls(task, config, seed)`` with the shape of
 attributes ``config``, ``curve``, ``curve_columns``, ``env_steps`` and
 ``episodes``.  Its optional class method ``check_world(world)`` raises a
 ValueError saying why where it does not learn in a world (a sweep leaves such
-pairs out); a class without one is taken to learn in every world.
+pairs out); a class without one is taken to learn in every world.  Its
+optional ``recorded_config()`` is what ``config.json`` records (else ``config``).
 
 Learners are found in two places:
 
