@@ -105,16 +105,23 @@ def set_generator_state(rng: np.random.Generator, state: dict[str, Any]) -> None
 def buffer_state(buffer: Any) -> dict[str, Any]:
     """A stable-baselines3 replay buffer's numeric arrays (dict-valued ones as a table) and counters.
 
-    Object arrays (HER's per-transition ``infos``) are left out: the worlds'
-    ``compute_reward`` does not read them.
+    Only the rows stored so far are kept (a buffer of a million transitions
+    allocates them all at once).  Object arrays (HER's per-transition
+    ``infos``) are left out: the worlds' ``compute_reward`` does not read them.
     """
+    size = buffer.buffer_size
+    stored = size if buffer.full else buffer.pos
+
+    def filled(array: np.ndarray) -> np.ndarray:
+        return array[:stored] if array.ndim and array.shape[0] == size else array
+
     arrays: dict[str, Any] = {}
     counters: dict[str, Any] = {}
     for name, value in vars(buffer).items():
         if isinstance(value, np.ndarray) and value.dtype != object:
-            arrays[name] = value
+            arrays[name] = filled(value)
         elif isinstance(value, dict) and value and all(isinstance(v, np.ndarray) for v in value.values()):
-            arrays[name] = dict(value)
+            arrays[name] = {key: filled(array) for key, array in value.items()}
         elif isinstance(value, (bool, int, np.integer, np.bool_)):
             counters[name] = value
     return {"arrays": arrays, "counters": counters}
@@ -125,8 +132,16 @@ def set_buffer_state(buffer: Any, state: dict[str, Any]) -> None:
         target = getattr(buffer, name)
         if isinstance(value, dict):
             for key, array in value.items():
-                target[key][...] = array
+                _restore(target[key], array)
         else:
-            target[...] = value
+            _restore(target, value)
     for name, value in state["counters"].items():
         setattr(buffer, name, value)
+
+
+def _restore(target: np.ndarray, rows: np.ndarray) -> None:
+    """Write ``rows`` into ``target``: all of it, or its first rows (a buffer saved while filling)."""
+    if rows.shape == target.shape:
+        target[...] = rows
+    else:
+        target[: len(rows)] = rows
