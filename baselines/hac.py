@@ -64,8 +64,13 @@ class Level:
         self.actor_target, self.critic_target = mlp(n_in, n_action, hidden), mlp(n_in + n_action, 1, hidden)
         self.actor_target.load_state_dict(self.actor.state_dict())
         self.critic_target.load_state_dict(self.critic.state_dict())
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config["actor_learning_rate"])
-        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=config["critic_learning_rate"])
+        learning_rates = config["actor_learning_rate"], config["critic_learning_rate"]
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=learning_rates[0], fused=True)
+        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=learning_rates[1], fused=True)
+        self._centre, self._scale = torch.as_tensor(self.centre), torch.as_tensor(self.scale)
+        pairs = ((self.actor, self.actor_target), (self.critic, self.critic_target))
+        self._online = [p for net, _ in pairs for p in net.parameters()]
+        self._targets = [t for _, target in pairs for t in target.parameters()]
         self.memory = ReplayBuffer(
             config["memory_size"], spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
             spaces.Box(self.low, self.high, dtype=np.float32), device="cpu", handle_timeout_termination=False,
@@ -73,7 +78,7 @@ class Level:
 
     def policy(self, inputs: torch.Tensor, target: bool = False) -> torch.Tensor:
         actor = self.actor_target if target else self.actor
-        return torch.as_tensor(self.centre) + torch.as_tensor(self.scale) * torch.tanh(actor(inputs))
+        return self._centre + self._scale * torch.tanh(actor(inputs))
 
     def value(self, inputs: torch.Tensor, action: torch.Tensor, target: bool = False) -> torch.Tensor:
         critic = self.critic_target if target else self.critic
@@ -102,13 +107,14 @@ class Level:
             self.critic_optimizer.zero_grad()
             critic_loss.backward()
             self.critic_optimizer.step()
+            self.critic.requires_grad_(False)  # the actor's loss moves the actor only: no critic gradients to compute
             actor_loss = -self.value(batch.observations, self.policy(batch.observations)).mean()
             self.actor_optimizer.zero_grad()
             actor_loss.backward()
             self.actor_optimizer.step()
-            for net, target in ((self.actor, self.actor_target), (self.critic, self.critic_target)):
-                for p, t in zip(net.parameters(), target.parameters(), strict=True):
-                    t.data.mul_(1 - tau).add_(tau * p.data)
+            self.critic.requires_grad_(True)
+            with torch.no_grad():  # soft target updates, all parameters in one call
+                torch._foreach_lerp_(self._targets, self._online, tau)
 
     def state_dict(self) -> dict[str, Any]:
         networks = {name: getattr(self, name).state_dict() for name in _LEVEL_PARTS}
