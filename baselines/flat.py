@@ -17,15 +17,19 @@ uninterrupted run; the learning schedule is the same.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 from stable_baselines3 import DQN, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 
-from ot_bench.evaluation import evaluate
+from ot_bench.evaluation import PerEpisode, evaluate
+from ot_bench.options import Choice
+from ot_bench.rollout import Chooser, Episode
 
 from . import checkpoint
 from .learner import Callback, SinglePolicyLearner
@@ -47,6 +51,7 @@ class FlatLearner(SinglePolicyLearner):
             raise ValueError(f"unknown algorithm {algorithm!r}; valid algorithms: {', '.join(ALGORITHMS)}")
         self.env = self._make_env()
         self.eval_env = self._make_env()
+        self._eval_envs: list[gym.Env] = []  # the protocol's evaluation episodes, played at once
         arguments = dict(self.config["arguments"])
         if self.config["hindsight"]:
             arguments["replay_buffer_class"] = HerReplayBuffer
@@ -71,24 +76,20 @@ class FlatLearner(SinglePolicyLearner):
         action = self.model.predict(observation, deterministic=True)[0]
         return int(action) if self._discrete else action
 
-    def _evaluation_policy(self) -> Any:
-        """Greedy, or with ``eval_epsilon`` that often a random action, drawn from a generator fixed per point."""
-        epsilon, rng = self.config["eval_epsilon"], self._evaluation_rng()
-        space = self.eval_env.action_space
-
-        def policy(observation: Any) -> Any:
-            if epsilon and rng.random() < epsilon:
-                return int(rng.integers(space.n)) if self._discrete else rng.uniform(space.low, space.high)
-            return self.act(observation)
-
-        return policy
-
     def policy(self, env: gym.Env) -> FlatLearner:
         return self
 
     def _evaluate(self, callback: Callback | None) -> None:
+        """The protocol's episodes played at once on as many envs, each episode's exploration its own."""
         self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
-        self._record_score(evaluate(self._evaluation_policy(), self.eval_env, self._eval_seeds), callback)
+        while len(self._eval_envs) < len(self._eval_seeds):
+            self._eval_envs.append(self._make_env())
+        epsilon = self.config["eval_epsilon"]
+
+        def evaluated(episode: Episode, env: gym.Env) -> Chooser:
+            return Chooser(_EvaluationPolicy(self, epsilon, self._episode_rng(episode.number)), env)
+
+        self._record_score(evaluate(PerEpisode(evaluated), self._eval_envs, self._eval_seeds), callback)
 
     # -- checkpoints -------------------------------------------------------------------------
 
@@ -116,6 +117,36 @@ class FlatLearner(SinglePolicyLearner):
         # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
         model.env.seed(self.seed * 1_000_003 + model.num_timesteps)
         checkpoint.set_generator_state(self.eval_env.unwrapped.np_random, state["eval_env_rng"])
+
+
+class _EvaluationPolicy:
+    """The greedy policy, or with ``epsilon`` that often a random action from ``rng`` (one per episode); the
+    greedy actions of many worlds in one ``predict`` call."""
+
+    def __init__(self, learner: FlatLearner, epsilon: float, rng: np.random.Generator) -> None:
+        self.learner, self.epsilon, self.rng = learner, epsilon, rng
+        self.batch_key = (id(learner), epsilon)
+
+    def __call__(self, observation: Any) -> Any:
+        return self.choose_many([Choice(self, observation, None)])[0]
+
+    def choose_many(self, choices: Sequence[Choice]) -> list[Any]:
+        learner, space = self.learner, self.learner.eval_env.action_space
+        actions: list[Any] = [None] * len(choices)
+        for row, choice in enumerate(choices):  # each episode draws from its own generator, in its own order
+            rng = choice.policy.rng
+            if self.epsilon and rng.random() < self.epsilon:
+                actions[row] = int(rng.integers(space.n)) if learner._discrete else rng.uniform(space.low, space.high)
+        greedy = [row for row, action in enumerate(actions) if action is None]
+        if greedy:
+            observations = [choices[row].observation for row in greedy]
+            if isinstance(observations[0], dict):
+                batch: Any = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
+            else:
+                batch = np.stack(observations)
+            for row, action in zip(greedy, learner.model.predict(batch, deterministic=True)[0], strict=True):
+                actions[row] = int(action) if learner._discrete else action
+        return actions
 
 
 class _Evaluations(BaseCallback):

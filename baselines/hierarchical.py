@@ -315,10 +315,6 @@ class HierarchicalLearner(Learner):
 
         return evaluate(PerEpisode(composed), self._root_envs[: len(self._eval_seeds)], self._eval_seeds)
 
-    def _episode_rng(self, episode: int) -> np.random.Generator:
-        """Fixed per evaluation point and episode: resumable, and the same however many episodes play at once."""
-        return np.random.default_rng([self.seed, len(self.curve), episode])
-
     # -- acting ------------------------------------------------------------------------------
 
     def policy(self, env: gym.Env, rng: np.random.Generator | None = None) -> OptionPolicy:

@@ -128,9 +128,10 @@ class Learner:
         """The hyperparameters a run records (``config.json``): fed back as ``--config``, they replay the run."""
         return self.config
 
-    def _evaluation_rng(self) -> np.random.Generator:
-        """Fixed per evaluation point (the run's seed and how many points came before): resumable, reproducible."""
-        return np.random.default_rng([self.seed, len(self.curve)])
+    def _episode_rng(self, episode: int) -> np.random.Generator:
+        """An evaluation episode's exploration, fixed by the run's seed, the points before and the episode:
+        resumable, and the same however many episodes are played at once."""
+        return np.random.default_rng([self.seed, len(self.curve), episode])
 
     def _record(self, point: dict[str, Any], callback: Callback | None) -> None:
         self.curve.append(point)

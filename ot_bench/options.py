@@ -67,22 +67,22 @@ class Choice:
     world: Any
 
 
-def decide(choices: Sequence[Choice]) -> list[int]:
+def decide(choices: Sequence[Choice]) -> list[Any]:
     """The answer to each of ``choices``: those whose policies share a ``batch_key`` in one ``choose_many`` call,
     in the order given (so the answers do not depend on how many worlds are played at once); a plain
     callable policy is called on its observation."""
-    answers: list[int | None] = [None] * len(choices)
+    answers: list[Any] = [None] * len(choices)
     groups: dict[Hashable, list[int]] = {}
     for index, choice in enumerate(choices):
         key = getattr(choice.policy, "batch_key", None)
         if key is None:
-            answers[index] = int(choice.policy(choice.observation))
+            answers[index] = choice.policy(choice.observation)
         else:
             groups.setdefault(key, []).append(index)
     for indices in groups.values():
         batch = [choices[i] for i in indices]
         for i, answer in zip(indices, batch[0].policy.choose_many(batch), strict=True):
-            answers[i] = int(answer)
+            answers[i] = answer
     return answers  # type: ignore[return-value]
 
 

@@ -64,13 +64,14 @@ class Step(NamedTuple):
 
 
 class Chooser:
-    """The agent of an option-template env: each action is one choice of ``policy`` in ``env``'s world."""
+    """An agent whose every action is one choice of ``policy`` in ``env``'s world (an option-template env's
+    option, or a flat learner's action), so that many worlds' choices are made in one batch."""
 
-    def __init__(self, policy: Callable[[Any], int], env: gym.Env) -> None:
+    def __init__(self, policy: Callable[[Any], Any], env: gym.Env) -> None:
         self.policy, self.world = policy, env.unwrapped
 
-    def next_action(self, observation: Any) -> Generator[Choice, int, int]:
-        return int((yield Choice(self.policy, observation, self.world)))
+    def next_action(self, observation: Any) -> Generator[Choice, Any, Any]:
+        return (yield Choice(self.policy, observation, self.world))
 
 
 def rollout(

@@ -8,9 +8,12 @@ import torch
 import ot_bench
 from ot_bench import OptionPolicy, compose
 from ot_bench.baselines import LEARNERS, make_learner
+from ot_bench.baselines.flat import _EvaluationPolicy
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 from ot_bench.envs.football.observation import ownership_view
+from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
 from ot_bench.options import Choice, decide
+from ot_bench.rollout import Chooser
 from ot_bench.validation import InvalidActionError
 
 # Tiny budgets: a few evaluations of a few episodes each.
@@ -224,3 +227,16 @@ def test_level_policies_act_greedily_or_as_the_protocol_evaluates():
 
     assert len({ask(greedy["make-stick"]) for _ in range(30)}) == 1
     assert len({ask(evaluated["make-stick"]) for _ in range(30)}) > 1  # epsilon 1: any allowed action
+
+
+def test_flat_dqn_s_evaluations_played_at_once_score_as_played_one_by_one():
+    config = {"eval_every": 500, "eval_episodes": 4, "eval_epsilon": 0.5}
+    learner = make_learner("flat-dqn", "craft/get-wood", config, seed=0).learn(1_000)
+    seeds = EVALUATION_SEEDS[:16]
+
+    def evaluated(episode, env):
+        return Chooser(_EvaluationPolicy(learner, 0.5, learner._episode_rng(episode.number)), env)
+
+    at_once = evaluate(PerEpisode(evaluated), [learner._make_env() for _ in seeds], seeds)
+    one_by_one = evaluate(PerEpisode(evaluated), [learner._make_env()], seeds)
+    assert at_once == one_by_one and 0 < at_once.success_rate < 1  # some random walks find wood, some do not
