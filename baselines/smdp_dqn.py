@@ -233,13 +233,9 @@ class SMDPDQN:
         inputs = torch.from_numpy(np.stack([self.features(observation) for observation in observations]))
         with torch.no_grad():
             values = self.q(inputs)
-        allowed = [m is not None and np.any(m) for m in masks]
-        if any(allowed):
-            keep = torch.ones_like(values, dtype=torch.bool)
-            for row, mask in enumerate(masks):
-                if allowed[row]:
-                    keep[row] = torch.as_tensor(mask)
-            values = values.masked_fill(~keep, -torch.inf)
+        if any(mask is not None for mask in masks):
+            keep = np.stack([np.ones(self.n_actions, bool) if m is None or not np.any(m) else m for m in masks])
+            values = values.masked_fill(~torch.from_numpy(keep), -torch.inf)
         return values.argmax(dim=1).tolist()
 
     def act(self, observation: Any, mask: np.ndarray | None = None) -> int:

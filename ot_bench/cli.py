@@ -53,6 +53,7 @@ def _number(convert: type, accept: Callable[[float], bool], what: str, allowed: 
 _seed = _number(int, lambda v: v >= 0, "seed", "a non-negative integer")
 _positive = _number(int, lambda v: v > 0, "budget", "a positive number of environment steps")
 _seconds = _number(float, lambda v: v > 0, "time", "a positive number of seconds")
+_interval = _number(float, lambda v: v >= 0, "--checkpoint-every", "a number of seconds, 0 or more")
 _tolerance = _number(float, lambda v: v >= 0, "tolerance", "a non-negative number")
 _jobs = _number(int, lambda v: v > 0, "--jobs", "a positive number of processes")
 _threads = _number(int, lambda v: v > 0, "--torch-threads", "a positive number of threads")
@@ -100,6 +101,10 @@ def build_parser() -> argparse.ArgumentParser:
         "config.json (replays its settings, every node's), or the name of a shipped one: ci (the CI reference's)",
     )  # fmt: skip
     train.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    train.add_argument(
+        "--checkpoint-every", type=_interval, default=60.0, metavar="S",
+        help="checkpoint at the first evaluation S seconds after the last checkpoint (default 60; 0: at every one)",
+    )  # fmt: skip
     train.add_argument(
         "--torch-threads", type=_threads, metavar="N",
         help="torch's intra-op threads (default 1, or on --resume the run's own; config.json records it)",
@@ -320,11 +325,18 @@ def cmd_train(args: argparse.Namespace) -> int:
         run.write_timing(*timing)
         return timing
 
+    last_checkpoint = [started]
+
     def on_evaluation(learner: object, point: dict) -> None:
         bar.update(min(point["env_steps"], args.budget) - bar.n)
         shown = ("episodes", "level", "task", "success", "mean_return")
         bar.set_postfix({key: point[key] for key in shown if key in point})
-        save()
+        # A checkpoint holds the replay memories (tens of MB): written at most every --checkpoint-every seconds.
+        if time.perf_counter() - last_checkpoint[0] >= args.checkpoint_every:
+            save()
+            last_checkpoint[0] = time.perf_counter()
+        else:
+            run.write_curve(learner.curve, learner.curve_columns)
 
     learner.learn(args.budget, on_evaluation)
     bar.close()

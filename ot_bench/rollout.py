@@ -91,6 +91,7 @@ def rollout(
     right after its reset, ``on_step`` each step.
     """
     envs, seeds = list(envs), iter(seeds)
+    worlds = [env.unwrapped for env in envs]
     running: dict[int, tuple[Episode, Any, Any]] = {}  # env index -> (episode, agent, observation)
     started = 0
 
@@ -119,7 +120,7 @@ def rollout(
             env = envs[index]
             next_observation, reward, terminated, truncated, info = env.step(action)
             episode.total += float(reward)
-            episode.steps = env.unwrapped.elapsed_steps
+            episode.steps = worlds[index].elapsed_steps
             episode.decisions += 1
             episode.terminated, episode.truncated, episode.info = bool(terminated), bool(truncated), info
             episode.success = bool(info.get("is_success"))

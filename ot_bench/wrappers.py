@@ -87,7 +87,10 @@ class OptionTemplateWrapper(gym.Wrapper):
         return self._observation, info
 
     def step(self, action: int) -> tuple[Any, float, bool, bool, dict]:
-        index = discrete_action(action, self.action_space, self.action_names)
+        if type(action) is int and 0 <= action < len(self.options):  # the learners' choices: no checks to make
+            index = action
+        else:
+            index = discrete_action(action, self.action_space, self.action_names)
         if self._observation is None:
             raise RuntimeError("call reset() before step()")
         result = run_option(self.options[index], self.env, self._observation)

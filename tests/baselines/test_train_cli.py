@@ -95,3 +95,15 @@ def test_a_run_s_config_json_replays_it_with_every_node_s_settings(tmp_path):
          "--out", str(tmp_path / "other")], capture_output=True, text=True, env=environment,
     )  # fmt: skip
     assert refused.returncode == 2 and "records a run of 'ours', not 'ovi'" in refused.stderr
+
+
+@pytest.mark.parametrize(("every", "saves"), [("0", "each evaluation and the end"), ("1e9", "the end only")])
+def test_checkpoints_come_at_most_every_checkpoint_every_seconds(tmp_path, config_file, monkeypatch, every, saves):
+    from ot_bench.baselines.learner import Learner
+
+    written = []
+    monkeypatch.setattr(Learner, "save", lambda self, path: written.append(self.env_steps))
+    out = tmp_path / "run"
+    assert train("--budget", "3000", "--out", str(out), "--config", str(config_file), "--checkpoint-every", every) == 0
+    evaluations = len((out / "curve.csv").read_text().splitlines()) - 1
+    assert evaluations >= 3 and len(written) == (evaluations + 1 if saves.startswith("each") else 1)
