@@ -19,6 +19,7 @@ import numpy as np
 
 import ot_bench  # noqa: F401  (registers the ids)
 from ot_bench.envs.stacking import StackingExpert
+from ot_bench.rollout import rollout
 
 
 def main() -> None:
@@ -29,13 +30,8 @@ def main() -> None:
     for n in range(1, 5):
         env = gym.make(f"ot_bench/Stack-{n}-v0")
         start, steps, failed = time.perf_counter(), [], []
-        for seed in range(args.seeds):
-            obs, info = env.reset(seed=seed)
-            expert = StackingExpert(env)
-            truncated = False
-            while not (info["is_success"] or truncated):
-                obs, _, _, truncated, info = env.step(expert.act(obs))
-            (steps.append(env.unwrapped.elapsed_steps) if info["is_success"] else failed.append(seed))
+        for episode in rollout([env], lambda episode, env: StackingExpert(env), range(args.seeds)):
+            (steps.append(episode.steps) if episode.success else failed.append(episode.seed))
         rate = 1 - len(failed) / args.seeds
         print(
             f"{n:>6} {rate:>8.1%} {np.mean(steps):>11.1f} {env.unwrapped.max_steps:>6} "

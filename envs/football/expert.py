@@ -8,6 +8,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from ot_bench.rollout import rollout
 from ot_bench.wrappers import OptionTemplateWrapper
 
 from .match import Match
@@ -48,11 +49,11 @@ def play_match(left: str, right: str, seed: int) -> MatchStats:
     """
     if left in ("scripted", "random"):
         env, rng = FootballTeamEnv(right), np.random.default_rng(seed)
-        env.reset(seed=seed)
-        terminated = False
-        while not terminated:
-            action = play(env) if left == "scripted" else rng.integers(0, 19, 11)
-            _, _, terminated, _, _ = env.step(action)
+
+        def act(observation: Any) -> Any:
+            return play(env) if left == "scripted" else rng.integers(0, 19, 11)
+
+        next(rollout([env], lambda episode, env: act, [seed]))
         return env.match.stats
     match, nothing = Match("full_game", right, (0, 0), teammate_difficulty=left), np.zeros(0, dtype=np.int64)
     match.reset(seed)
