@@ -242,7 +242,7 @@ def test_the_help_lists_the_registered_learners(user_module, capsys):
     learners.register_learner("random-walk", random_walk())
     for command in ("train", "sweep"):
         code, out, _ = run(capsys, command, "--help")
-        listed = " ".join(out.split())  # argparse wraps the help
+        listed = "".join(out.split())  # argparse wraps the help, even inside a hyphenated name
         assert code == 0 and all(name in listed for name in (*SHIPPED, "random-walk")), listed
 
 
