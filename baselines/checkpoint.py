@@ -35,6 +35,11 @@ def write(path: str | Path, state: dict[str, Any]) -> None:
 def read(path: str | Path) -> dict[str, Any]:
     """The state :func:`write` wrote into ``path``."""
     path = Path(path)
+    if not (path / STATE).exists() and (path / "learner.json").exists():
+        raise ValueError(
+            f"{path} holds a checkpoint of an older ot-bench (learner.json, before {STATE} and {TENSORS}): "
+            "it cannot be resumed or loaded; train the run again"
+        )
     if not (path / STATE).exists():
         raise FileNotFoundError(f"{path} holds no checkpoint ({STATE} is missing)")
     tensors = torch.load(path / TENSORS, weights_only=True)

@@ -59,6 +59,9 @@ def test_an_optimizer_goes_on_exactly_as_it_would_have(tmp_path, fused):
     assert torch.equal(model.weight, copy.weight)
 
 
-def test_a_folder_without_a_checkpoint_is_refused(tmp_path):
+def test_a_folder_without_a_checkpoint_or_with_an_old_one_is_refused(tmp_path):
     with pytest.raises(FileNotFoundError, match="holds no checkpoint"):
+        checkpoint.read(tmp_path)
+    (tmp_path / "learner.json").write_text("{}")  # the format before state.json and tensors.pt
+    with pytest.raises(ValueError, match="checkpoint of an older ot-bench"):
         checkpoint.read(tmp_path)
