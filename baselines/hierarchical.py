@@ -221,7 +221,7 @@ class HierarchicalLearner(Learner):
 
     def _mask(self, env: OptionTemplateWrapper) -> np.ndarray | None:
         """The options that can start now (the options framework's initiation sets), where the config masks."""
-        return env.action_mask() if self.config["mask_unavailable"] else None
+        return env.action_mask() if self._masked else None
 
     def _discount(self, node: Node, primitive: bool, info: dict[str, Any]) -> float:
         """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).

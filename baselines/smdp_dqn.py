@@ -171,7 +171,8 @@ def q_network(n_inputs: int, n_actions: int, hidden: int) -> nn.Sequential:
 
 
 class SMDPDQN:
-    """One level's learner: ``act`` while exploring, ``observe`` each transition, ``greedy`` to evaluate."""
+    """One level's learner: ``choose_many`` to act (exploring, or as evaluated), ``observe`` each transition,
+    ``greedy`` for the best action."""
 
     def __init__(
         self,
@@ -238,19 +239,12 @@ class SMDPDQN:
             values = values.masked_fill(~torch.from_numpy(keep), -torch.inf)
         return values.argmax(dim=1).tolist()
 
-    def act(self, observation: Any, mask: np.ndarray | None = None) -> int:
-        """The exploring policy: epsilon-greedy with the decayed epsilon."""
-        return self.choose(observation, mask, self.epsilon, self.rng)
-
-    def choose(self, observation: Any, mask: Any, epsilon: float, rng: np.random.Generator) -> int:
-        """With probability ``epsilon`` an action ``mask`` allows, drawn from ``rng``; else the greedy one."""
-        return self.choose_many([observation], [mask], epsilon, [rng])[0]
-
     def choose_many(
         self, observations: Sequence[Any], masks: Sequence[Any], epsilon: float, rngs: Sequence[np.random.Generator]
     ) -> list[int]:
-        """:meth:`choose` for each observation, in order, drawing from its own generator (the same one may recur);
-        the greedy ones in one forward pass."""
+        """For each observation, with probability ``epsilon`` an action its mask allows, drawn from its own
+        generator (the same one may recur; drawn in order), else the greedy one; the greedy ones in one forward
+        pass."""
         choices: list[int | None] = [None] * len(observations)
         for row, (mask, rng) in enumerate(zip(masks, rngs, strict=True)):
             if epsilon and rng.random() < epsilon:
