@@ -142,9 +142,9 @@ def _actions(actors: Sequence[Any], observations: Sequence[Any]) -> list[Any]:
     actions: list[Any] = [None] * len(steps)
     pending: dict[int, Choice] = {}
 
-    def advance(index: int, reply: int | None) -> None:
+    def advance(index: int, reply: Any) -> None:
         try:
-            pending[index] = next(steps[index]) if reply is None else steps[index].send(reply)
+            pending[index] = steps[index].send(reply)  # a generator's first send must be None: next()
         except StopIteration as result:
             pending.pop(index, None)
             actions[index] = result.value
