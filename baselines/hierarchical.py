@@ -43,6 +43,8 @@ CURVE_COLUMNS = (
 
 # What promotes a level: the greedy evaluation's success, or the recent training episodes' (the paper's curves).
 PROMOTE_ON = ("evaluation", "training")
+# The purpose suffix of a node's SMDPs whose templates gave way to the learned children (refine_with_children).
+COMPOSED = "-composed"
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
 TRAIN_SEED_STRIDE = 1_000_000
 
@@ -176,7 +178,9 @@ class HierarchicalLearner(Learner):
         When an evaluation is due (or the budget or the level's steps are spent)
         no new episode starts; the running ones end, then the level is evaluated.
         """
-        envs = self._node_envs(level, node, "train", self.config["n_envs"])
+        # Refining top-down with ``refine_with_children``: the level's templates give way to its learned children.
+        suffix = COMPOSED if refine and self.top_down and self.config["refine_with_children"] else ""
+        envs = self._node_envs(level, node, "train" + suffix, self.config["n_envs"])
         agent = self.agents.get(node.task) or self._new_agent(index, level, node, envs[0])
         self.agents[node.task] = agent
         level_steps = self.node_config(node)["level_steps"]
@@ -196,7 +200,7 @@ class HierarchicalLearner(Learner):
             # A goal-conditioned world never terminates: reaching the goal ends the episode.
             terminated = step.terminated or bool(step.info.get("is_success"))
             mask = None if terminated or step.truncated else self._mask(env)
-            discount = self._discount(node, step.action >= env.n_templates, step.info)
+            discount = self._discount(node, step.action >= env.n_templates, step.info, exact=bool(suffix))
             agent.observe(
                 step.observation, step.action, step.reward, step.next_observation, terminated, discount,
                 step.info["duration"], step.truncated, mask,
@@ -212,7 +216,7 @@ class HierarchicalLearner(Learner):
                 due = due or self.env_steps >= self._next_eval or bool(spent)
             if due:
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
-                if self._evaluate(level, node, callback) or refine:
+                if self._evaluate(level, node, callback, suffix) or refine:
                     return
 
     @property
@@ -223,18 +227,19 @@ class HierarchicalLearner(Learner):
         """The options that can start now (the options framework's initiation sets), where the config masks."""
         return env.action_mask() if self._masked else None
 
-    def _discount(self, node: Node, primitive: bool, info: dict[str, Any]) -> float:
+    def _discount(self, node: Node, primitive: bool, info: dict[str, Any], exact: bool = False) -> float:
         """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).
 
         A template top-down: the wrapper's ``gamma ** d`` (the paper's A.2.3, the world's gamma);
-        a learned option bottom-up: the exact ``primitive_gamma ** duration``.  Where a world
-        gives discounts per decision (no horizon: stacking, football) both learners discount
-        a decision by the level's ``gamma``, as the paper's baselines do.
+        a learned option (bottom-up, or with ``exact``: a learned child top-down) the exact
+        ``primitive_gamma ** duration``.  Where a world gives discounts per decision (no horizon:
+        stacking, football) both learners discount a decision by the level's ``gamma``, as the
+        paper's baselines do.
         """
         gamma = self.config.get("primitive_gamma", node.gamma)
         if primitive:
             return gamma
-        if self.top_down or node.horizon is None:
+        if (self.top_down and not exact) or node.horizon is None:
             return info["discount"]
         return gamma ** info["duration"]
 
@@ -250,11 +255,12 @@ class HierarchicalLearner(Learner):
         return SMDPDQN(env.observation_space, env.action_space.n, dqn, self._level_seed(index), view, hindsight)
 
     def _node_envs(self, level: int, node: Node, purpose: str, count: int) -> list[OptionTemplateWrapper]:
-        """``count`` copies of the node's SMDP; bottom-up, the templates give way to the options learned below."""
+        """``count`` copies of the node's SMDP; bottom-up (or for a ``COMPOSED`` purpose), the templates give way
+        to the options learned below."""
         envs = self._envs.setdefault(f"{purpose}/{node.task}", [])
         while len(envs) < count:
             env = OptionTemplateWrapper(self._make_env(node.task), self.task, level)
-            if not self.top_down:  # fixed controllers (stacking's motions) are no task of the hierarchy: they stay
+            if not self.top_down or purpose.endswith(COMPOSED):  # fixed controllers (stacking's motions) stay
                 policies = self.level_policies(env.env)
                 for subtask in set(node.subtasks) & set(self.hierarchy.tasks):
                     env.replace(subtask, compose(self.task, policies, env.env, node=subtask))
@@ -274,10 +280,11 @@ class HierarchicalLearner(Learner):
         templates = [self.world.template(subtask) for subtask in node.subtasks]
         return LevelPolicy(agent, templates, self._masked, epsilon, rng, world)
 
-    def _evaluate(self, level: int, node: Node, callback: Callback | None) -> bool:
-        """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent."""
+    def _evaluate(self, level: int, node: Node, callback: Callback | None, suffix: str = "") -> bool:
+        """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent.
+        The level is scored on the SMDP it learns on (``suffix``: with its learned children)."""
         agent = self.agents[node.task]
-        envs = self._node_envs(level, node, "eval", len(self._eval_seeds))
+        envs = self._node_envs(level, node, "eval" + suffix, len(self._eval_seeds))
         epsilon = self.config["eval_epsilon"]
 
         def evaluated(episode: Episode, env: gym.Env) -> Chooser:

@@ -6,8 +6,10 @@ import torch
 
 import ot_bench
 from ot_bench.baselines import LEARNERS, make_learner
+from ot_bench.baselines.hierarchical import COMPOSED
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
 from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
+from ot_bench.options import LearnedOption
 
 CRAFT_HIERARCHICAL = ["ours", "ovi"]  # her needs a goal-conditioned world
 FAST = {"eval_every": 1_000, "eval_episodes": 5, "gradient_steps": 2, "learn_every": 50, "memory_size": 2_000}
@@ -106,3 +108,20 @@ def test_n_envs_keeps_the_replay_ratio_and_counts_every_world_s_steps():
         assert int(updates) == pytest.approx(learner.env_steps / 4, abs=2)  # one update per 4 steps, all envs counted
     with pytest.raises(ValueError, match="n_envs must be a whole number of envs, at least 1; got 0"):
         make_learner("ours", "craft/make-stick", {"n_envs": 0})
+
+
+def test_refining_with_children_puts_the_learned_levels_in_their_templates_place():
+    config = {**FAST, "level_steps": 600, "promote_at": 0.99, "refine_with_children": True}  # learned, not solved
+    learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(6_000)
+    (level, top), _ = learner.order
+    assert learner.learned == ["make-stick", "get-wood"] and f"train{COMPOSED}/make-stick" in learner._envs
+    slot = top.subtasks.index("get-wood")
+    with_children, with_templates = (
+        learner._node_envs(level, top, purpose, 1)[0] for purpose in (f"train{COMPOSED}", "train")
+    )
+    assert isinstance(with_children.options[slot], LearnedOption)
+    assert not isinstance(with_templates.options[slot], LearnedOption)
+    info = {"duration": 7, "discount": 0.5}  # a child's option ran 7 steps; the template's d would say 0.5
+    gamma = learner.config["primitive_gamma"]
+    assert learner._discount(top, False, info, exact=True) == pytest.approx(gamma**7)
+    assert learner._discount(top, False, info) == 0.5
