@@ -43,6 +43,9 @@ CURVE_COLUMNS = (
 
 # What promotes a level: the greedy evaluation's success, or the recent training episodes' (the paper's curves).
 PROMOTE_ON = ("evaluation", "training")
+# How a learned child's transition is discounted when a level refines with its children: by its exact duration,
+# or as the template it replaced (gamma ** d, the expected horizon).
+CHILDREN_DISCOUNTS = ("exact", "template")
 # The purpose suffix of a node's SMDPs whose templates gave way to the learned children (refine_with_children).
 COMPOSED = "-composed"
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
@@ -99,6 +102,8 @@ class HierarchicalLearner(Learner):
         super().__init__(task, config, seed)
         if self.config["promote_on"] not in PROMOTE_ON:
             raise ValueError(f"unknown promote_on {self.config['promote_on']!r}; valid: {', '.join(PROMOTE_ON)}")
+        if (children := self.config["children_discount"]) not in CHILDREN_DISCOUNTS:
+            raise ValueError(f"unknown children_discount {children!r}; valid: {', '.join(CHILDREN_DISCOUNTS)}")
         for pattern, values in self.config["nodes"].items():
             unknown = sorted(set(values) - set(self.config) - {"nodes", "env"})
             if unknown:
@@ -200,7 +205,8 @@ class HierarchicalLearner(Learner):
             # A goal-conditioned world never terminates: reaching the goal ends the episode.
             terminated = step.terminated or bool(step.info.get("is_success"))
             mask = None if terminated or step.truncated else self._mask(env)
-            discount = self._discount(node, step.action >= env.n_templates, step.info, exact=bool(suffix))
+            exact = bool(suffix) and self.config["children_discount"] == "exact"
+            discount = self._discount(node, step.action >= env.n_templates, step.info, exact=exact)
             agent.observe(
                 step.observation, step.action, step.reward, step.next_observation, terminated, discount,
                 step.info["duration"], step.truncated, mask,

@@ -125,3 +125,5 @@ def test_refining_with_children_puts_the_learned_levels_in_their_templates_place
     gamma = learner.config["primitive_gamma"]
     assert learner._discount(top, False, info, exact=True) == pytest.approx(gamma**7)
     assert learner._discount(top, False, info) == 0.5
+    with pytest.raises(ValueError, match="unknown children_discount 'none'; valid: exact, template"):
+        make_learner("ours", "craft/make-stick", {"children_discount": "none"})
