@@ -204,7 +204,7 @@ class HierarchicalLearner(Learner):
             env = envs[step.episode.env]
             # A goal-conditioned world never terminates: reaching the goal ends the episode.
             terminated = step.terminated or bool(step.info.get("is_success"))
-            mask = None if terminated or step.truncated else self._mask(env)
+            mask = None if terminated or step.truncated else explore.mask(env.unwrapped)
             exact = bool(suffix) and self.config["children_discount"] == "exact"
             discount = self._discount(node, step.action >= env.n_templates, step.info, exact=exact)
             agent.observe(
@@ -228,10 +228,6 @@ class HierarchicalLearner(Learner):
     @property
     def _masked(self) -> bool:
         return bool(self.config["mask_unavailable"])
-
-    def _mask(self, env: OptionTemplateWrapper) -> np.ndarray | None:
-        """The options that can start now (the options framework's initiation sets), where the config masks."""
-        return env.action_mask() if self._masked else None
 
     def _discount(self, node: Node, primitive: bool, info: dict[str, Any], exact: bool = False) -> float:
         """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).
