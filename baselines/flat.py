@@ -50,7 +50,6 @@ class FlatLearner(SinglePolicyLearner):
         if algorithm not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {algorithm!r}; valid algorithms: {', '.join(ALGORITHMS)}")
         self.env = self._make_env()
-        self.eval_env = self._make_env()
         self._eval_envs: list[gym.Env] = []  # the protocol's evaluation episodes, played at once
         arguments = dict(self.config["arguments"])
         if self.config["hindsight"]:
@@ -94,7 +93,7 @@ class FlatLearner(SinglePolicyLearner):
     # -- checkpoints -------------------------------------------------------------------------
 
     def state_dict(self) -> dict[str, Any]:
-        """sb3's tensors (networks, optimizers, extra variables), its replay buffer and counters, the eval world."""
+        """sb3's tensors (networks, optimizers, extra variables), its replay buffer and counters."""
         model = self.model
         return {
             **super().state_dict(),
@@ -102,7 +101,6 @@ class FlatLearner(SinglePolicyLearner):
             "variables": {name: _attribute(model, name) for name in model._get_torch_save_params()[1]},
             "buffer": checkpoint.buffer_state(model.replay_buffer),
             "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
-            "eval_env_rng": checkpoint.generator_state(self.eval_env.unwrapped.np_random),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -116,7 +114,6 @@ class FlatLearner(SinglePolicyLearner):
             setattr(model, name, value)
         # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
         model.env.seed(self.seed * 1_000_003 + model.num_timesteps)
-        checkpoint.set_generator_state(self.eval_env.unwrapped.np_random, state["eval_env_rng"])
 
 
 class _EvaluationPolicy:
@@ -131,7 +128,7 @@ class _EvaluationPolicy:
         return self.choose_many([Choice(self, observation, None)])[0]
 
     def choose_many(self, choices: Sequence[Choice]) -> list[Any]:
-        learner, space = self.learner, self.learner.eval_env.action_space
+        learner, space = self.learner, self.learner.env.action_space
         actions: list[Any] = [None] * len(choices)
         for row, choice in enumerate(choices):  # each episode draws from its own generator, in its own order
             rng = choice.policy.rng
