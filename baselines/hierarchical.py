@@ -14,6 +14,12 @@ only, and (``refine``) while it falls short of ``promote_at`` the levels keep
 learning in turn.  Each level chooses only among the options whose precondition holds
 (``mask_unavailable``: the options framework's initiation sets).  Episodes and
 steps are counted over all levels, as the paper's Table 6 does.
+
+Top-down, a level learns where it will be used (``call_starts``): the states in
+which its parent called its template, collected from the parent's own training
+episodes, start that share of the level's episodes (the rest start from its
+env's reset), in worlds that can restart from a state (``snapshot`` and
+``reset(options={"state": ...})``).
 """
 
 from __future__ import annotations
@@ -29,7 +35,7 @@ import numpy as np
 from ot_bench.evaluation import PerEpisode, Score, evaluate
 from ot_bench.hierarchy import Node
 from ot_bench.options import Choice, OptionTemplate
-from ot_bench.rollout import Chooser, Episode, Step, rollout
+from ot_bench.rollout import Chooser, Episode, Start, Step, rollout
 from ot_bench.wrappers import OptionPolicy, OptionTemplateWrapper, compose
 
 from . import checkpoint
@@ -50,6 +56,48 @@ CHILDREN_DISCOUNTS = ("exact", "template")
 COMPOSED = "-composed"
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
 TRAIN_SEED_STRIDE = 1_000_000
+
+
+class CallStates:
+    """The latest ``capacity`` states in which a parent called one level (world snapshots), to start its episodes.
+
+    A ring: a new state replaces the oldest once it is full, so the states follow
+    the parent's policy as it learns.  Snapshots are dicts of arrays, kept
+    stacked (one array per key), so a checkpoint holds a few arrays.
+    """
+
+    def __init__(self, capacity: int) -> None:
+        if not isinstance(capacity, int) or capacity < 1:
+            raise ValueError(f"call_states must be a whole number of states, at least 1; got {capacity!r}")
+        self.capacity = capacity
+        self.arrays: dict[str, np.ndarray] = {}
+        self.size = self.next = 0
+
+    def add(self, snapshot: dict[str, np.ndarray]) -> None:
+        if not self.arrays:
+            self.arrays = {k: np.zeros((self.capacity, *np.shape(v)), np.asarray(v).dtype) for k, v in snapshot.items()}
+        for key, array in self.arrays.items():
+            array[self.next] = snapshot[key]
+        self.next = (self.next + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def sample(self, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        """One of the states, uniformly (a copy: the episode may not change the ring)."""
+        row = int(rng.integers(self.size))
+        return {key: array[row].copy() for key, array in self.arrays.items()}
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"arrays": {k: a[: self.size] for k, a in self.arrays.items()}, "size": self.size, "next": self.next}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.size, self.next = state["size"], state["next"]
+        self.arrays = {}
+        for key, rows in state["arrays"].items():
+            self.arrays[key] = np.zeros((self.capacity, *rows.shape[1:]), rows.dtype)
+            self.arrays[key][: len(rows)] = rows
 
 
 class LevelPolicy:
@@ -121,6 +169,15 @@ class HierarchicalLearner(Learner):
             raise ValueError(f"n_envs must be a whole number of envs, at least 1; got {n_envs!r}")
         self._envs: dict[str, list[OptionTemplateWrapper]] = {}  # "train/TASK", "eval/TASK" -> that node's SMDPs
         self._root_envs: list[gym.Env] = []  # the raw envs the composed agent is scored on, made once
+        # Top-down, where a parent called each level: the states that start its episodes (call_starts).
+        self.call_states: dict[str, CallStates] = {}
+        for _, node in self.order:
+            share = self.node_config(node)["call_starts"]
+            if not isinstance(share, (int, float)) or not 0 <= share <= 1:
+                raise ValueError(f"call_starts must be a share of episodes from 0 to 1; got {share!r} for {node.task}")
+            if self.top_down and share > 0 and node.task != self.hierarchy.root:
+                self.call_states[node.task] = CallStates(self.node_config(node)["call_states"])
+        self._starts_rng = np.random.default_rng([seed, 1])  # which episodes start from a call state, and which
 
     def node_config(self, node: Node) -> dict[str, Any]:
         """The settings for learning ``node``: the config file's, then the world's for the node (the paper's
@@ -192,13 +249,20 @@ class HierarchicalLearner(Learner):
         explore = self._level_policy(node.task, None, agent.rng)
         due = False
 
-        def starts() -> Iterator[int | None]:
-            """The seed of each episode to start, until an evaluation is due: the agent's first episodes seeded."""
+        calls, share = self.call_states.get(node.task), self.node_config(node)["call_starts"]
+
+        def starts() -> Iterator[int | None | Start]:
+            """The seed of each episode to start, until an evaluation is due: the agent's first episodes seeded;
+            ``call_starts`` of them, once the parent has called the level, from a state in which it did."""
             fresh = agent.episodes == 0
             for started in itertools.count():
                 if due or self.env_steps >= budget:
                     return
-                yield self._level_seed(index) + TRAIN_SEED_STRIDE * started if fresh and started < len(envs) else None
+                seed = self._level_seed(index) + TRAIN_SEED_STRIDE * started if fresh and started < len(envs) else None
+                if calls and self._starts_rng.random() < share:
+                    yield Start(seed, {"state": calls.sample(self._starts_rng)})
+                else:
+                    yield seed
 
         def observe(step: Step) -> None:
             env = envs[step.episode.env]
@@ -266,8 +330,21 @@ class HierarchicalLearner(Learner):
                 policies = self.level_policies(env.env)
                 for subtask in set(node.subtasks) & set(self.hierarchy.tasks):
                     env.replace(subtask, compose(self.task, policies, env.env, node=subtask))
+            if purpose.startswith("train") and set(node.subtasks) & set(self.call_states):
+                env.on_call = self._called
             envs.append(env)
         return envs[:count]
+
+    def _called(self, subtask: str, world: Any) -> None:
+        """A parent's training episode calls ``subtask``: keep the state, to start the subtask's episodes from."""
+        if subtask in self.call_states:
+            if not hasattr(world, "snapshot"):
+                raise TypeError(
+                    f"call_starts needs a world that can restart from a state (snapshot() and "
+                    f"reset(options={{'state': ...}})); {self.world.name}'s {type(world).__name__} cannot: "
+                    "set call_starts = 0"
+                )
+            self.call_states[subtask].add(world.snapshot())
 
     def _make_env(self, task: str) -> gym.Env:
         """Every level on the task env's default observation, so the levels compose on one env (level views)."""
@@ -347,6 +424,8 @@ class HierarchicalLearner(Learner):
             "learned": self.learned,
             "refining": self.refining,
             "agents": {task: agent.state_dict() for task, agent in self.agents.items()},
+            "call_states": {task: calls.state_dict() for task, calls in self.call_states.items()},
+            "starts_rng": checkpoint.generator_state(self._starts_rng),
             "envs": {
                 key: [checkpoint.generator_state(env.unwrapped.np_random) for env in envs]
                 for key, envs in self._envs.items()
@@ -356,6 +435,9 @@ class HierarchicalLearner(Learner):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.learned, self.refining = state["learned"], state["refining"]
+        for task, calls in state["call_states"].items():
+            self.call_states[task].load_state_dict(calls)
+        checkpoint.set_generator_state(self._starts_rng, state["starts_rng"])
         for index, (level, node) in enumerate(self.order):
             saved = state["agents"].get(node.task)
             if saved is not None:

@@ -50,6 +50,14 @@ class Episode:
         return self.terminated or self.truncated or self.success or self.stopped
 
 
+class Start(NamedTuple):
+    """An episode's reset arguments where a seed alone does not say them: ``env.reset(seed=seed, options=options)``
+    (for example ``{"state": snapshot}``, an episode that starts where another one was)."""
+
+    seed: int | None
+    options: dict[str, Any] | None = None
+
+
 class Step(NamedTuple):
     """One env step, as ``on_step`` sees it."""
 
@@ -77,7 +85,7 @@ class Chooser:
 def rollout(
     envs: Sequence[gym.Env],
     actor_for: ActorFor,
-    seeds: Iterable[int | None],
+    seeds: Iterable[int | None | Start],
     on_step: Callable[[Step], None] | None = None,
     max_steps: int | None = None,
     on_start: Callable[[Episode], None] | None = None,
@@ -87,7 +95,7 @@ def rollout(
     ``seeds`` may be lazy (a generator): an env asks for the next seed when its
     episode ends (in env order), and no new episode starts once the seeds run out,
     so a learner can stop starting episodes and let the running ones finish.
-    ``None`` resets an env from its own generator.  ``on_start`` sees each episode
+    ``None`` resets an env from its own generator; a :class:`Start` gives the reset options too.  ``on_start`` sees each episode
     right after its reset, ``on_step`` each step.
     """
     envs, seeds = list(envs), iter(seeds)
@@ -98,9 +106,10 @@ def rollout(
     def begin(index: int) -> Iterator[Episode]:
         """Start the next episode on env ``index``, if there is a next seed (one that is over at reset is done)."""
         nonlocal started
-        for seed in seeds:
+        for item in seeds:
             env = envs[index]
-            observation, info = env.reset(seed=seed)
+            seed, options = item if isinstance(item, Start) else (item, None)
+            observation, info = env.reset(seed=seed, options=options)
             episode = Episode(started, seed, index, info=info, success=bool(info.get("is_success")))
             started += 1
             if on_start is not None:

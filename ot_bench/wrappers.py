@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Generator, Mapping
+from collections.abc import Callable, Generator, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -42,7 +42,10 @@ class OptionTemplateWrapper(gym.Wrapper):
       the step was then one step of doing nothing (the world unchanged, one
       step of the episode's budget spent, reward as the world gives it).
 
-    :meth:`replace` puts a learned option in a template's place.
+    :meth:`replace` puts a learned option in a template's place.  ``on_call``,
+    where set, sees ``(subtask, world)`` each time a subtask's option is about
+    to start (its precondition holds): the states in which this level calls
+    its children.
     """
 
     def __init__(self, env: gym.Env, task: str, level: int) -> None:
@@ -63,6 +66,7 @@ class OptionTemplateWrapper(gym.Wrapper):
         if self.node.primitives:
             self.options += primitive_options(env)
         self.action_space = spaces.Discrete(len(self.options))
+        self.on_call: Callable[[str, Any], None] | None = None
         self._observation = None
 
     @property
@@ -93,8 +97,10 @@ class OptionTemplateWrapper(gym.Wrapper):
             index = discrete_action(action, self.action_space, self.action_names)
         if self._observation is None:
             raise RuntimeError("call reset() before step()")
-        result = run_option(self.options[index], self.env, self._observation)
         is_template = index < self.n_templates
+        if is_template and self.on_call is not None and self.options[index].precondition(self.env.unwrapped):
+            self.on_call(self.node.subtasks[index], self.env.unwrapped)
+        result = run_option(self.options[index], self.env, self._observation)
         discount = self.node.template_gamma if is_template else self.node.gamma
         info = {**result.info, "duration": result.duration, "option": self.options[index].name, "discount": discount}
         self._observation = None if result.terminated or result.truncated else result.observation

@@ -266,6 +266,26 @@ class CraftWorld:
         self.facing = int(facing)
         self.steps = 0
 
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The state an episode can restart from: the grid, the agent's cell and facing, the inventory."""
+        return {
+            "cells": np.frombuffer(bytes(self.cells), dtype=np.uint8).copy(),
+            "agent": np.array([self.position, self.facing], dtype=np.int64),
+            "inventory": self.inventory.copy(),
+        }
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Start from ``state`` (a :meth:`snapshot`), its step count at 0."""
+        cells, agent, inventory = state["cells"], state["agent"], state["inventory"]
+        if cells.shape != (len(self.cells),) or inventory.shape != self.inventory.shape or agent.shape != (2,):
+            raise ValueError(
+                f"not a snapshot of a {self.rules.size}x{self.rules.size} Craft world: cells {cells.shape}, "
+                f"agent {agent.shape}, inventory {inventory.shape} (expected {(len(self.cells),)}, (2,), "
+                f"{self.inventory.shape})"
+            )
+        self.reset(np.asarray(cells, dtype=np.uint8), int(agent[0]), int(agent[1]))
+        self.inventory[:] = inventory
+
     def step(self, action: int) -> tuple[int, ...]:
         """Apply one primitive action; return the items that entered the inventory."""
         self.steps += 1

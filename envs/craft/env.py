@@ -54,7 +54,10 @@ class CraftEnv(gym.Env):
     ## Starting State
 
     Every object on a uniformly random free cell, in the order treasure,
-    resources, workshops, agent; a random facing; an empty inventory.
+    resources, workshops, agent; a random facing; an empty inventory.  With
+    ``options={"state": snapshot}`` the episode starts instead from a state
+    :meth:`snapshot` took (of any Craft task's world): its grid, agent and
+    inventory, with this task's step budget.
 
     ## Episode End
 
@@ -99,8 +102,12 @@ class CraftEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
-        grids, positions, facings = generate(RULES, self.task, self.np_random.random((1, RULES.draws_per_world)))
-        self.world.reset(grids[0], positions[0], facings[0])
+        state = (options or {}).get("state")
+        if state is None:
+            grids, positions, facings = generate(RULES, self.task, self.np_random.random((1, RULES.draws_per_world)))
+            self.world.reset(grids[0], positions[0], facings[0])
+        else:
+            self.world.restore(state)
         self.last_gained = ()
         self._done = False
         return self._observe(), {"is_success": False}
@@ -120,6 +127,10 @@ class CraftEnv(gym.Env):
         if self._done:
             raise RuntimeError("the episode has ended: call reset() before instant_step()")
         return self._result(self.world.grant(None if outcome is None else RULES.item[outcome]))
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The world's state now (grid, agent, facing, inventory), for ``reset(options={"state": ...})``."""
+        return self.world.snapshot()
 
     @property
     def elapsed_steps(self) -> int:
