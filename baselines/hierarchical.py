@@ -251,7 +251,7 @@ class HierarchicalLearner(Learner):
 
         calls, share = self.call_states.get(node.task), self.node_config(node)["call_starts"]
 
-        def starts() -> Iterator[int | None | Start]:
+        def starts() -> Iterator[int | Start | None]:
             """The seed of each episode to start, until an evaluation is due: the agent's first episodes seeded;
             ``call_starts`` of them, once the parent has called the level, from a state in which it did."""
             fresh = agent.episodes == 0

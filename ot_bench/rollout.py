@@ -85,7 +85,7 @@ class Chooser:
 def rollout(
     envs: Sequence[gym.Env],
     actor_for: ActorFor,
-    seeds: Iterable[int | None | Start],
+    seeds: Iterable[int | Start | None],
     on_step: Callable[[Step], None] | None = None,
     max_steps: int | None = None,
     on_start: Callable[[Episode], None] | None = None,
@@ -95,8 +95,9 @@ def rollout(
     ``seeds`` may be lazy (a generator): an env asks for the next seed when its
     episode ends (in env order), and no new episode starts once the seeds run out,
     so a learner can stop starting episodes and let the running ones finish.
-    ``None`` resets an env from its own generator; a :class:`Start` gives the reset options too.  ``on_start`` sees each episode
-    right after its reset, ``on_step`` each step.
+    ``None`` resets an env from its own generator; a :class:`Start` gives the reset
+    options too.  ``on_start`` sees each episode right after its reset, ``on_step``
+    each step.
     """
     envs, seeds = list(envs), iter(seeds)
     worlds = [env.unwrapped for env in envs]
