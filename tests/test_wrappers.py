@@ -39,6 +39,19 @@ def test_primitive_step_is_one_step_discounted_by_gamma():
     assert not info["precondition_failed"]
 
 
+def test_on_call_sees_each_subtask_call_before_its_option_runs():
+    env = ot_bench.make("craft/get-gold", level=2)
+    env.reset(seed=0)
+    calls = []
+    env.on_call = lambda subtask, world: calls.append((subtask, world.snapshot()["inventory"].copy()))
+    env.step(1 + RIGHT)  # a primitive calls no subtask
+    env.step(0)  # give iron
+    env.step(1)  # give wood
+    iron, wood = RULES.item["iron"], RULES.item["wood"]
+    assert [subtask for subtask, _ in calls] == ["get-iron", "get-wood"]
+    assert calls[0][1][iron] == 0 and calls[1][1][iron] == 1 and calls[1][1][wood] == 0  # the state before each
+
+
 def test_closed_loop_template_runs_to_termination_and_sums_rewards():
     env = OptionTemplateWrapper(gym.make(env_id("make-stick")), "craft/make-stick", 1)
     obs, _ = env.reset(seed=3)

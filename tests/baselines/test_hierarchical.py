@@ -6,8 +6,9 @@ import torch
 
 import ot_bench
 from ot_bench.baselines import LEARNERS, make_learner
-from ot_bench.baselines.hierarchical import COMPOSED
+from ot_bench.baselines.hierarchical import COMPOSED, CallStates
 from ot_bench.baselines.smdp_dqn import SMDPDQN, DQNConfig
+from ot_bench.envs.craft.env import CraftEnv
 from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
 from ot_bench.options import LearnedOption
 
@@ -127,3 +128,63 @@ def test_refining_with_children_puts_the_learned_levels_in_their_templates_place
     assert learner._discount(top, False, info) == 0.5
     with pytest.raises(ValueError, match="unknown children_discount 'none'; valid: exact, template"):
         make_learner("ours", "craft/make-stick", {"children_discount": "none"})
+
+
+def test_call_states_keep_the_latest_states_and_restore_from_a_checkpoint():
+    calls = CallStates(capacity=3)
+    for value in range(5):
+        calls.add({"cells": np.full(4, value, dtype=np.uint8), "agent": np.array([value, 0])})
+    assert len(calls) == 3 and sorted(calls.arrays["cells"][:, 0]) == [2, 3, 4]  # the oldest two gave way
+    drawn = calls.sample(np.random.default_rng(0))
+    drawn["cells"][:] = 99  # a copy: an episode cannot change the ring
+    assert 99 not in calls.arrays["cells"]
+    again = CallStates(capacity=3)
+    again.load_state_dict(calls.state_dict())
+    rng_a, rng_b = np.random.default_rng(1), np.random.default_rng(1)
+    for _ in range(5):
+        drawn_a, drawn_b = calls.sample(rng_a), again.sample(rng_b)
+        assert all(np.array_equal(drawn_a[key], drawn_b[key]) for key in drawn_a)
+    with pytest.raises(ValueError, match="call_states must be a whole number of states, at least 1; got 0"):
+        CallStates(0)
+
+
+def test_a_level_learns_from_the_states_in_which_its_parent_called_it(monkeypatch):
+    config = {**FAST, "level_steps": 1_000, "promote_at": 1.01, "refine": False, "call_starts": 1.0}
+    restored = []
+    reset = CraftEnv.reset
+
+    def spied(self, *, seed=None, options=None):
+        if options and "state" in options:
+            restored.append((self.task_name, options["state"]))
+        return reset(self, seed=seed, options=options)
+
+    monkeypatch.setattr(CraftEnv, "reset", spied)
+    learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(2_000)
+    calls = learner.call_states["get-wood"]
+    assert "make-stick" not in learner.call_states  # the root has no parent
+    assert len(calls) > 0  # the top level's training episodes called get wood
+    tasks = {task for task, _ in restored}
+    assert tasks == {"get-wood"}  # only the child starts from its parent's states
+    assert len(restored) == learner.agents["get-wood"].episodes > 0  # call_starts 1: every one of them
+    # Each starts as its parent's world was at a call: one of the kept states, grid, agent and inventory.
+    kept = {tuple(np.concatenate([a[row] for a in calls.arrays.values()])) for row in range(len(calls))}
+    assert all(tuple(np.concatenate(list(state.values()))) in kept for _, state in restored)
+    # The child's world then plays from there, with its own step budget.
+    env = learner._make_env("get-wood")
+    env.reset(seed=5, options={"state": restored[0][1]})
+    assert env.unwrapped.elapsed_steps == 0
+    assert np.array_equal(env.unwrapped.snapshot()["inventory"], restored[0][1]["inventory"])
+    none = make_learner("ours", "craft/make-stick", {**config, "call_starts": 0.0}, seed=0)
+    assert none.call_states == {}
+    assert make_learner("ovi", "craft/make-stick", config).call_states == {}  # bottom-up: each level from its reset
+    with pytest.raises(ValueError, match="call_starts must be a share of episodes from 0 to 1; got 2"):
+        make_learner("ours", "craft/make-stick", {"call_starts": 2})
+
+
+def test_a_run_with_call_starts_resumes_exactly(tmp_path):
+    config = {**FAST, "level_steps": 1_000, "promote_at": 1.01, "call_starts": 0.5}
+    whole = make_learner("ours", "craft/make-stick", config, seed=2).learn(4_000)
+    assert len(whole.call_states["get-wood"]) > 0
+    first = make_learner("ours", "craft/make-stick", config, seed=2).learn(2_000)
+    first.save(tmp_path / "checkpoint")
+    assert LEARNERS["ours"].load(tmp_path / "checkpoint").learn(4_000).curve == whole.curve

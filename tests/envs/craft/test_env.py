@@ -184,3 +184,20 @@ def test_copies_and_pickles_step_on_their_own_grid():
         assert a[2], "the episode should have picked up wood, changing the grid"
         assert clone.world.grid is not env.world.grid
         assert np.array_equal(clone.world.flat, np.frombuffer(clone.world.cells, dtype=np.uint8))
+
+
+def test_an_episode_restarts_from_a_snapshot_of_any_task_s_world():
+    source = gym.make("ot_bench/Craft-GetGold-v0").unwrapped
+    source.reset(seed=3)
+    for action in (0, 3, 3, 4, 1, 2, 4):
+        observation, *_ = source.step(action)
+    snapshot = source.snapshot()
+    target = gym.make("ot_bench/Craft-MakeBridge-v0").unwrapped
+    restored, info = target.reset(seed=9, options={"state": snapshot})
+    assert np.array_equal(restored, observation) and target.elapsed_steps == 0 and not info["is_success"]
+    for action in (2, 2, 4, 0, 4):  # the same world from there: the same steps
+        assert np.array_equal(source.step(action)[0], target.step(action)[0])
+    snapshot["cells"][:] = 0  # a snapshot is a copy
+    assert target.snapshot()["cells"].any()
+    with pytest.raises(ValueError, match="not a snapshot of a 10x10 Craft world"):
+        target.reset(options={"state": {**snapshot, "cells": np.zeros(7, dtype=np.uint8)}})
