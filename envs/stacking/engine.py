@@ -19,6 +19,7 @@ from ot_bench.data import load_toml
 
 WORLD_FILE = Path(__file__).with_name("world.toml")
 MAX_BLOCKS = 4
+_FULL_STATE = mujoco.mjtState.mjSTATE_INTEGRATION  # what a snapshot holds of the simulation: all it steps from
 COLOURS = ("0.85 0.2 0.2 1", "0.2 0.6 0.9 1", "0.95 0.75 0.1 1", "0.3 0.75 0.3 1")
 
 
@@ -161,6 +162,27 @@ class StackingWorld:
         self.data.mocap_pos[0] = self._start
         self.data.ctrl[:] = self.finger_open
         self.gripper_command = 1.0
+        mujoco.mj_forward(self.model, self.data)
+        self.steps = 0
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The simulation's integration state (MuJoCo's ``mjSTATE_INTEGRATION``: time, positions, velocities,
+        controls, mocap) and the gripper's last command."""
+        state = np.zeros(mujoco.mj_stateSize(self.model, _FULL_STATE))
+        mujoco.mj_getState(self.model, self.data, state, _FULL_STATE)
+        return {"physics": state, "gripper_command": np.array([self.gripper_command])}
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Start from ``state`` (a :meth:`snapshot` of a world with as many blocks), its step count at 0."""
+        physics, size = np.asarray(state["physics"], dtype=np.float64), mujoco.mj_stateSize(self.model, _FULL_STATE)
+        if physics.shape != (size,):
+            raise ValueError(
+                f"not a snapshot of a {self.n_blocks}-block stacking world: its simulation state has "
+                f"{physics.shape[0] if physics.ndim == 1 else physics.shape} numbers, this world's {size}"
+            )
+        mujoco.mj_resetData(self.model, self.data)
+        mujoco.mj_setState(self.model, self.data, physics, _FULL_STATE)
+        self.gripper_command = float(state["gripper_command"][0])
         mujoco.mj_forward(self.model, self.data)
         self.steps = 0
 

@@ -76,6 +76,10 @@ class StackEnv(gym.Env):
     Blocks upright and still at uniformly random table positions at least
     8 cm apart and from the tower's spot (blocks below ``place`` already in the
     tower); the gripper open at its start position above the table centre.
+    With ``options={"state": snapshot}`` the episode starts instead from a
+    state :meth:`snapshot` took (of any task's world with as many blocks):
+    the simulation, the goal and the gripper's command, with this task's step
+    budget.
 
     ## Episode End
 
@@ -147,6 +151,11 @@ class StackEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict, dict]:
         super().reset(seed=seed)
+        if (state := (options or {}).get("state")) is not None:
+            self.world.restore(state)
+            self.goal = np.array(state["goal"], dtype=np.float64).reshape(self.n_blocks, 3)
+            self.world.model.site_pos[:] = self.goal  # the tower's markers
+            return self._observe(), {"is_success": self._success()}
         blocks = SPEC["blocks"]
         low, high = np.array(blocks["start_low"]), np.array(blocks["start_high"])
         spots = self._spread(self.n_blocks + 1, low, high, blocks["min_separation"])
@@ -157,6 +166,10 @@ class StackEnv(gym.Env):
         positions[:below] = self.goal[:below]
         self.world.reset(positions, self.goal)
         return self._observe(), {"is_success": self._success()}
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The world's state now (simulation, goal, gripper command), for ``reset(options={"state": ...})``."""
+        return {**self.world.snapshot(), "goal": self.goal.ravel().copy()}
 
     def _spread(self, count: int, low: np.ndarray, high: np.ndarray, separation: float) -> np.ndarray:
         """``count`` uniform points of the box at least ``separation`` apart (rejection sampling)."""

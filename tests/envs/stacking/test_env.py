@@ -7,6 +7,7 @@ import sys
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
@@ -209,3 +210,23 @@ def test_a_deep_copy_steps_like_the_original():
         a, b = env.step(action), clone.step(action)
         assert np.array_equal(a[0]["observation"], b[0]["observation"]) and a[1:4] == b[1:4]
     assert clone.world.data is not env.world.data
+
+
+def test_an_episode_restarts_from_a_snapshot_of_a_world_with_as_many_blocks():
+    source = gym.make("ot_bench/Stack-3-v0").unwrapped
+    source.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        source.step(rng.uniform(-1, 1, 4))
+    snapshot = source.snapshot()
+    target = gym.make("ot_bench/Stack-3-Place1-v0").unwrapped
+    observation, _ = target.reset(seed=7, options={"state": snapshot})
+    assert target.elapsed_steps == 0 and np.array_equal(target.goal, source.goal)
+    mujoco.mj_forward(source.world.model, source.world.data)  # a restart computes positions from the state
+    assert all(np.array_equal(observation[key], value) for key, value in source._observe().items())
+    for _ in range(10):  # the same world from there: the same steps
+        action = rng.uniform(-1, 1, 4)
+        after, expected = target.step(action)[0], source.step(action)[0]
+        assert all(np.array_equal(after[key], value) for key, value in expected.items())
+    with pytest.raises(ValueError, match="not a snapshot of a 2-block stacking world"):
+        gym.make("ot_bench/Stack-2-v0").unwrapped.reset(options={"state": snapshot})
