@@ -16,7 +16,7 @@ learning in turn.  Each level chooses only among the options whose precondition 
 steps are counted over all levels, as the paper's Table 6 does.
 
 Top-down, a level learns where it will be used (``call_starts``): the states in
-which its parent called its template, collected from the parent's own training
+which its parent called its template, in the parent's own successful training
 episodes, start that share of the level's episodes (the rest start from its
 env's reset), in worlds that can restart from a state (``snapshot`` and
 ``reset(options={"state": ...})``).
@@ -178,6 +178,7 @@ class HierarchicalLearner(Learner):
             if self.top_down and share > 0 and node.task != self.hierarchy.root:
                 self.call_states[node.task] = CallStates(self.node_config(node)["call_states"])
         self._starts_rng = np.random.default_rng([seed, 1])  # which episodes start from a call state, and which
+        self._calls_now: dict[int, list[tuple[str, dict]]] = {}  # a world's calls in its running episode
 
     def node_config(self, node: Node) -> dict[str, Any]:
         """The settings for learning ``node``: the config file's, then the world's for the node (the paper's
@@ -281,6 +282,7 @@ class HierarchicalLearner(Learner):
             due = False
             for episode in rollout(envs, lambda episode, env: Chooser(explore, env), starts(), on_step=observe):
                 agent.end_episode(episode.success)
+                self._episode_called(envs[episode.env].unwrapped, episode.success)
                 self.episodes += 1
                 spent = level_steps and agent.steps >= level_steps and node.task not in self.learned
                 due = due or self.env_steps >= self._next_eval or bool(spent)
@@ -336,7 +338,7 @@ class HierarchicalLearner(Learner):
         return envs[:count]
 
     def _called(self, subtask: str, world: Any) -> None:
-        """A parent's training episode calls ``subtask``: keep the state, to start the subtask's episodes from."""
+        """A parent's training episode calls ``subtask``: hold the state until the episode ends."""
         if subtask in self.call_states:
             if not hasattr(world, "snapshot"):
                 raise TypeError(
@@ -344,7 +346,14 @@ class HierarchicalLearner(Learner):
                     f"reset(options={{'state': ...}})); {self.world.name}'s {type(world).__name__} cannot: "
                     "set call_starts = 0"
                 )
-            self.call_states[subtask].add(world.snapshot())
+            self._calls_now.setdefault(id(world), []).append((subtask, world.snapshot()))
+
+    def _episode_called(self, world: Any, success: bool) -> None:
+        """A parent's training episode ended: where it succeeded, its calls are where the subtasks are needed
+        (the calls of a failed episode, exploring, may be anywhere); keep them to start the subtasks' episodes."""
+        calls = self._calls_now.pop(id(world), [])
+        for subtask, snapshot in calls if success else ():
+            self.call_states[subtask].add(snapshot)
 
     def _make_env(self, task: str) -> gym.Env:
         """Every level on the task env's default observation, so the levels compose on one env (level views)."""

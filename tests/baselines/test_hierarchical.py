@@ -174,6 +174,14 @@ def test_a_level_learns_from_the_states_in_which_its_parent_called_it(monkeypatc
     env.reset(seed=5, options={"state": restored[0][1]})
     assert env.unwrapped.elapsed_steps == 0
     assert np.array_equal(env.unwrapped.snapshot()["inventory"], restored[0][1]["inventory"])
+    # Only a successful episode's calls are kept: a failed one, exploring, may call anywhere.
+    world, ring_before = env.unwrapped, (len(calls), calls.next)
+    learner._called("get-wood", world)
+    learner._episode_called(world, success=False)
+    assert (len(calls), calls.next) == ring_before
+    learner._called("get-wood", world)
+    learner._episode_called(world, success=True)
+    assert np.array_equal(calls.arrays["cells"][(calls.next - 1) % calls.capacity], world.snapshot()["cells"])
     none = make_learner("ours", "craft/make-stick", {**config, "call_starts": 0.0}, seed=0)
     assert none.call_states == {}
     assert make_learner("ovi", "craft/make-stick", config).call_states == {}  # bottom-up: each level from its reset
