@@ -4,9 +4,17 @@ Per method (one record): the runs (seeds), the budget, the steps and episodes
 to the task's threshold (median over the seeds that reached it, and how many
 did), the final metric (success rate; football: goal difference) and the area
 under the success curve, each as the interquartile mean over seeds with a 95%
-stratified bootstrap confidence interval.  Methods rank by the final metric's
-IQM, then by the area under the curve; methods level on both (or on the final
-metric, where one has no curve) share a rank, as in 1, 2, 2, 4.
+stratified bootstrap confidence interval, and the final metric's normalized
+score.  Methods rank by the final metric's IQM, then by the area under the
+curve; methods level on both (or on the final metric, where one has no curve)
+share a rank, as in 1, 2, 2, 4.
+
+A normalized score puts a task's final metric on one scale across tasks: 0 at
+the shipped random agent's entry, 1 at the shipped scripted expert's (both
+entries of the task's current version); football's goal difference is
+normalized the same way.  A method can score below 0 or above 1.  The ranking's
+columns are written once, in :func:`ranking`, and rendered by
+:mod:`ot_bench.leaderboard.tables` as text, Markdown and HTML.
 """
 
 from __future__ import annotations
@@ -15,6 +23,7 @@ import math
 import os
 import statistics
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -23,8 +32,9 @@ import pandas as pd
 from ot_bench import records
 from ot_bench.evaluation import Protocol
 from ot_bench.io import safe_filename
+from ot_bench.leaderboard import tables
 from ot_bench.registry import resolve
-from ot_bench.stats import stratified_bootstrap_ci
+from ot_bench.stats import iqm, stratified_bootstrap_ci
 
 ENTRIES = Path(__file__).with_name("entries")  # shipped with the package, one file per task and method
 # The CI reference, shipped so that a user's CI can run the same check after `pip install`: the config of its
@@ -33,10 +43,12 @@ CI = Path(__file__).with_name("ci")
 REFERENCE_SETS = {"ci": CI / "entries"}
 CONFIGS = {"ci": CI / "ci.toml"}
 SHIPPED, YOURS = "leaderboard", "yours"
+FLOOR, CEILING = "random", "scripted-expert"  # the shipped entries a normalized score is 0 and 1 at
 
 COLUMNS = (
     "rank", "method", "source", "protocol", "seeds", "budget", "reached", "steps_to_threshold",
-    "episodes_to_threshold", "final", "final_low", "final_high", "auc", "auc_low", "auc_high",
+    "episodes_to_threshold", "final", "final_low", "final_high", "normalized", "normalized_low",
+    "normalized_high", "auc", "auc_low", "auc_high",
 )  # fmt: skip
 
 
@@ -157,6 +169,48 @@ def summary(record: dict[str, Any]) -> dict[str, Any]:
     }  # fmt: skip
 
 
+class NotNormalizable(ValueError):
+    """A task whose scores cannot be normalized: what is missing."""
+
+
+@dataclass(frozen=True)
+class Normalization:
+    """A task's scale: its final metric at the random agent's entry (``floor``, 0) and the scripted expert's
+    (``ceiling``, 1)."""
+
+    task: str
+    floor: float
+    ceiling: float
+
+    def __call__(self, score: Any) -> Any:
+        return (score - self.floor) / (self.ceiling - self.floor)
+
+
+def normalization(all_records: Iterable[dict[str, Any]], task: str) -> Normalization:
+    """``task``'s normalization from the shipped random and scripted-expert entries of its current version (each
+    the IQM of its runs' final metric); :class:`NotNormalizable` where one is missing or the expert does not score
+    above the random agent."""
+    world, name = resolve(task)
+    current = world.env_id(name)
+    anchors = {}
+    for method in (FLOOR, CEILING):
+        found = [
+            r
+            for r in all_records
+            if r["task"] == task and r["method"] == method and r.get("source") == SHIPPED and r["env_id"] == current
+        ]
+        scores = final_scores(found[0]) if found else []
+        if not scores:
+            raise NotNormalizable(f"{task} has no {method} entry at {current} to normalize with")
+        anchors[method] = float(iqm(scores))
+    if anchors[CEILING] <= anchors[FLOOR]:
+        raise NotNormalizable(
+            f"{task}: the scripted expert ({anchors[CEILING]:g}) does not score above the random agent "
+            f"({anchors[FLOOR]:g}), so no scale runs from one to the other"
+        )
+    return Normalization(task, anchors[FLOOR], anchors[CEILING])
+
+
 def versions(all_records: Iterable[dict[str, Any]], task: str) -> list[str]:
     """The env ids (with their versions) of ``task``'s records: the current one first, then the older ones, newest
     first.  Runs of two versions are never ranked in one table."""
@@ -168,13 +222,20 @@ def versions(all_records: Iterable[dict[str, Any]], task: str) -> list[str]:
 def table(all_records: Iterable[dict[str, Any]], task: str, env_id: str | None = None) -> pd.DataFrame:
     """The ranked table of ``task`` at ``env_id`` (default: the task's current version): one row per record, best
     first (its ``record`` column holds the record)."""
+    all_records = list(all_records)
     world, name = resolve(task)  # an unknown task lists the valid ones
     env_id = env_id or world.env_id(name)
-    rows = [
-        {**summary(record), "record": record}
-        for record in all_records
-        if record["task"] == task and record["env_id"] == env_id
-    ]
+    try:  # an older version's scores are not on the current version's scale
+        scale = normalization(all_records, task) if env_id == world.env_id(name) else None
+    except NotNormalizable:
+        scale = None
+    rows = []
+    for record in all_records:
+        if record["task"] == task and record["env_id"] == env_id:
+            row = summary(record)
+            for key in ("", "_low", "_high"):
+                row[f"normalized{key}"] = scale(row[f"final{key}"]) if scale else math.nan
+            rows.append({**row, "record": record})
     frame = pd.DataFrame(rows, columns=[*(c for c in COLUMNS if c != "rank"), "record"])
     frame = frame.sort_values(["final", "auc"], ascending=False, na_position="last", kind="stable")
     frame.insert(0, "rank", _ranks(list(zip(frame["final"], frame["auc"], strict=True))))
@@ -209,27 +270,33 @@ def format_interval(value: float, low: float, high: float, digits: int = 2) -> s
     return "-" if missing(value) else f"{value:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
+def ranking(frame: pd.DataFrame, protocol: Protocol, links: Sequence[str | None] = ()) -> tables.Table:
+    """The ranked table of :func:`table` as cells: the one list of its columns, for every rendering."""
+    cell, count = format_interval, format_count
+    columns = (  # (header, the cell of a row, a column of figures)
+        ("rank", lambda r: str(r.rank), True),
+        ("method", lambda r: str(r.method), False),
+        ("protocol", lambda r: str(r.protocol), False),
+        ("seeds", lambda r: str(r.seeds), False),
+        ("budget", lambda r: count(r.budget), True),
+        (f"reached {protocol.threshold:g}", lambda r: str(r.reached), False),
+        ("steps to threshold", lambda r: count(r.steps_to_threshold), True),
+        ("episodes to threshold", lambda r: count(r.episodes_to_threshold), True),
+        (f"final {protocol.metric_name} IQM [95% CI]", lambda r: cell(r.final, r.final_low, r.final_high), True),
+        ("normalized IQM [95% CI]", lambda r: cell(r.normalized, r.normalized_low, r.normalized_high), True),
+        ("AUC IQM [95% CI]", lambda r: cell(r.auc, r.auc_low, r.auc_high), True),
+    )
+    rows = list(frame.itertuples(index=False))
+    return tables.Table(
+        headers=tuple(header for header, _, _ in columns),
+        rows=tuple(tuple(make(row) for _, make, _ in columns) for row in rows),
+        numbers=frozenset(i for i, (_, _, number) in enumerate(columns) if number),
+        yours=tuple(row.source == YOURS for row in rows),
+        method=1,
+        links=tuple(links),
+    )
+
+
 def format_table(frame: pd.DataFrame, protocol: Protocol) -> str:
     """The table as text: IQM [95% CI] cells, the user's rows marked."""
-    if frame.empty:
-        return "(no entries)"
-    cell, count = format_interval, format_count
-    shown = pd.DataFrame(
-        {
-            "rank": frame["rank"],
-            "method": [
-                m + (" <- yours" if s == YOURS else "") for m, s in zip(frame["method"], frame["source"], strict=True)
-            ],
-            "protocol": frame["protocol"],
-            "seeds": frame["seeds"],
-            "budget": frame["budget"].map(count),
-            f"reached {protocol.threshold:g}": frame["reached"],
-            "steps to threshold": frame["steps_to_threshold"].map(count),
-            "episodes to threshold": frame["episodes_to_threshold"].map(count),
-            f"final {protocol.metric_name} IQM [95% CI]": [
-                cell(*v) for v in zip(frame["final"], frame["final_low"], frame["final_high"], strict=True)
-            ],
-            "AUC IQM [95% CI]": [cell(*v) for v in zip(frame["auc"], frame["auc_low"], frame["auc_high"], strict=True)],
-        }
-    )
-    return shown.to_string(index=False)
+    return tables.text(ranking(frame, protocol))

@@ -1,7 +1,11 @@
 """The leaderboard as a static site: ``index.html`` and one reward-curve plot per task under ``plots/``.
 
 The page opens with the ot-bench version and the date it was generated, then
-has one section per task with records (by task id): the task and its env id,
+has a section per aggregate asked for (:mod:`ot_bench.leaderboard.aggregate`:
+its table of IQM, mean, median and optimality gap over normalized scores, the
+probability of improvement between every two methods, the performance profiles
+and the IQM sample-efficiency curves, each plot under ``plots/``), then one
+section per task with records (by task id): the task and its env id,
 the ranked table of :func:`ot_bench.leaderboard.board.table` (each cell the
 IQM over seeds with its 95% stratified bootstrap confidence interval, the
 user's rows marked "yours"), the task's plot and, per record, a collapsed
@@ -39,7 +43,8 @@ from matplotlib.figure import Figure
 
 from ot_bench import __version__, stats
 from ot_bench.io import atomic_write
-from ot_bench.leaderboard import board
+from ot_bench.leaderboard import aggregate, board, tables
+from ot_bench.records import horizon, step_values
 from ot_bench.registry import resolve
 
 PLOTS = "plots"
@@ -51,7 +56,7 @@ body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 80em; pa
 table { border-collapse: collapse; margin: 1em 0; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: left; }
 th { background: #f3f3f3; }
-td.number { text-align: right; font-variant-numeric: tabular-nums; }
+td.number { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 tr.yours { background: #fff6d6; }
 .badge { background: #e0a800; color: #fff; border-radius: 0.3em; padding: 0 0.35em; font-size: 0.8em; }
 h2 small { font-weight: normal; color: #666; }
@@ -68,14 +73,18 @@ def plot_task(records: Sequence[dict[str, Any]], task: str, path: str | Path) ->
         _plot(task, records, range(1, len(records) + 1), f)
 
 
-def write_site(records: list[dict[str, Any]], folder: str | Path) -> Path:
+def write_site(
+    records: list[dict[str, Any]], folder: str | Path, aggregates: Sequence[aggregate.Aggregate] = ()
+) -> Path:
     """Write the leaderboard of ``records`` (tagged with ``source`` as :func:`board.entries` does) into
-    ``folder``, creating it: ``index.html`` and ``plots/WORLD-TASK.png`` per task.  Returns ``index.html``."""
+    ``folder``, creating it: ``index.html``, ``plots/WORLD-TASK.png`` per task and, per aggregate of
+    ``aggregates``, its profiles and curves (``plots/aggregate-NAME-profiles.png``, ``-curves.png``) where a
+    method is aggregated.  Returns ``index.html``."""
     folder = Path(folder)
     (folder / PLOTS).mkdir(parents=True, exist_ok=True)
     tasks = sorted({record["task"] for record in records})
     plot_names = _plot_names(tasks)
-    sections = []
+    sections = [_aggregate_section(result, folder) for result in aggregates]
     for task in tasks:
         task_records = [record for record in records if record["task"] == task]
         for version, env_id in enumerate(board.versions(task_records, task)):
@@ -88,7 +97,7 @@ def write_site(records: list[dict[str, Any]], folder: str | Path) -> Path:
                 _readable(f)
                 _plot(task, ranked, list(frame["rank"]), f)
             sections.append(_section(task, frame, ranked, image, env_id))
-    page = _page(tasks, sections)
+    page = _page(tasks, sections, [result.name for result in aggregates])
     index = folder / "index.html"
     with atomic_write(index, "w") as f:
         _readable(f)
@@ -109,8 +118,10 @@ def _e(value: Any) -> str:
     return html.escape(str(value), quote=True)
 
 
-def _page(tasks: Sequence[str], sections: Sequence[str]) -> str:
-    contents = "".join(f'<li><a href="#{_anchor(task)}">{_e(task)}</a></li>' for task in tasks)
+def _page(tasks: Sequence[str], sections: Sequence[str], aggregates: Sequence[str] = ()) -> str:
+    contents = "".join(
+        f'<li><a href="#{_aggregate_anchor(name)}">across tasks: {_e(_what(name))}</a></li>' for name in aggregates
+    ) + "".join(f'<li><a href="#{_anchor(task)}">{_e(task)}</a></li>' for task in tasks)
     body = "\n".join(sections) if sections else "<p>No records.</p>"
     return f"""<!DOCTYPE html>
 <html lang="en">
@@ -128,6 +139,8 @@ form-action 'none'">
 <p>ot-bench {_e(__version__)} &middot; generated {_e(_generated())} &middot; {len(tasks)} task(s).
 Cells are the interquartile mean over seeds with its 95% stratified bootstrap confidence interval;
 methods rank by the final metric, then by the area under the success curve (AUC); methods level on both share a rank.
+A normalized score puts a task's final metric (football's: the goal difference) on one scale: 0 at the random
+agent's entry, 1 at the scripted expert's.
 Rows marked <span class="badge">yours</span> are your runs.</p>
 <ul>{contents}</ul>
 </header>
@@ -149,37 +162,9 @@ def _section(task: str, frame: pd.DataFrame, ranked: Sequence[dict[str, Any]], i
     protocol = world.protocol_of(name)
     old = env_id != world.env_id(name)
     key = f"{task} {env_id}" if old else task  # an older version's table has anchors of its own
-    headers = [
-        "rank", "method", "protocol", "seeds", "budget", f"reached {protocol.threshold:g}", "steps to threshold",
-        "episodes to threshold", f"final {protocol.metric_name} IQM [95% CI]", "AUC IQM [95% CI]",
-    ]  # fmt: skip
-    rows = []
-    for position, row in enumerate(frame.itertuples(index=False), start=1):  # tied methods share a rank, not an id
-        yours = row.source == board.YOURS
-        method = f'<a href="#{_anchor(key, position)}">{_e(row.method)}</a>'
-        if yours:
-            method += ' <span class="badge">yours</span>'
-        cells = [
-            f'<td class="number">{row.rank}</td>',
-            f"<td>{method}</td>",
-            f"<td>{_e(row.protocol)}</td>",
-            f"<td>{_e(row.seeds)}</td>",
-            f'<td class="number">{board.format_count(row.budget)}</td>',
-            f"<td>{_e(row.reached)}</td>",
-            f'<td class="number">{board.format_count(row.steps_to_threshold)}</td>',
-            f'<td class="number">{board.format_count(row.episodes_to_threshold)}</td>',
-            f'<td class="number">{board.format_interval(row.final, row.final_low, row.final_high)}</td>',
-            f'<td class="number">{board.format_interval(row.auc, row.auc_low, row.auc_high)}</td>',
-        ]
-        marked = ' class="yours"' if yours else ""
-        rows.append(f"<tr{marked}>{''.join(cells)}</tr>")
-    table = (
-        '<table class="ranking">\n<thead><tr>'
-        + "".join(f"<th>{_e(h)}</th>" for h in headers)
-        + "</tr></thead>\n<tbody>\n"
-        + "\n".join(rows)
-        + "\n</tbody>\n</table>"
-    )
+    # tied methods share a rank, not an id: each row links to its own details block
+    links = [_anchor(key, position) for position in range(1, len(frame) + 1)]
+    table = tables.html(board.ranking(frame, protocol, links), "ranking")
     alt = f"success rate along environment steps on {task}"
     details = "\n".join(
         _details(key, position, rank, record)
@@ -193,6 +178,41 @@ def _section(task: str, frame: pd.DataFrame, ranked: Sequence[dict[str, Any]], i
 dashed: trained policies' final success; dotted: the task's threshold.</figcaption></figure>
 <h3>Entries</h3>
 {details}
+</section>"""
+
+
+def _what(name: str) -> str:
+    return "the whole suite" if name == aggregate.SUITE else name
+
+
+def _aggregate_anchor(name: str) -> str:
+    return f"aggregate-{_slug(name)}"
+
+
+def _aggregate_section(result: aggregate.Aggregate, folder: Path) -> str:
+    """An aggregate's section, its plots written beside the page."""
+    notes = "".join(f"<p>{_e(task)}: {_e(why)}</p>" for task, why in result.unscaled.items())
+    improvement = ""
+    if len(result.aggregated) > 1:
+        improvement = (
+            "<h3>Probability of improvement</h3>\n<p>P(X &gt; Y): the chance that a run of X (a row) scores above "
+            "a run of Y (a column) on a task, ties counted a half, averaged over the tasks.</p>\n"
+            + tables.html(aggregate.improvement_table(result), "improvement")
+        )
+    plots = plot_aggregate(result, folder)
+    figures = (
+        "\n".join(
+            f'<figure><img src="{_e(image)}" alt="{_e(alt)}"><figcaption>{_e(caption)}</figcaption></figure>'
+            for image, alt, caption in plots
+        )
+        or "<p>No method has runs on every task of this aggregate yet: nothing to plot.</p>"
+    )
+    return f"""<section id="{_aggregate_anchor(result.name)}">
+<h2>Across tasks: {_e(_what(result.name))} <small>{len(result.tasks)} tasks</small></h2>
+<p>{_e(aggregate.describe(result))}</p>
+{tables.html(aggregate.table(result), "aggregate")}
+{notes}{improvement}
+{figures}
 </section>"""
 
 
@@ -282,28 +302,9 @@ def _plot_names(tasks: Sequence[str]) -> dict[str, str]:
 # -- the plot -------------------------------------------------------------------------------------
 
 
-def _horizon(run: dict[str, Any], protocol: dict[str, Any]) -> int:
-    """Where a run's line ends: its budget, or its last evaluation where that came later (a learner finishes the
-    episode or rollout it is in, so its final evaluation can fall a little past the budget)."""
-    last = run["curve"][-1]["env_steps"] if run["curve"] else 0
-    return max(int(run.get("budget") or protocol.get("budget") or 0), last)
-
-
-def _step_curves(runs: Sequence[dict[str, Any]], grid: np.ndarray) -> np.ndarray:
-    """Each run's success at each grid point, shape (runs, points): an evaluation's success holds until the
-    next, 0 before the first."""
-    out = np.zeros((len(runs), len(grid)))
-    for i, run in enumerate(runs):
-        steps = np.array([point["env_steps"] for point in run["curve"]], dtype=float)
-        success = np.array([point["success"] for point in run["curve"]], dtype=float)
-        last = np.searchsorted(steps, grid, side="right") - 1
-        out[i] = np.where(last >= 0, success[np.maximum(last, 0)] if len(success) else 0.0, 0.0)
-    return out
-
-
 def _band(axes: Any, x: np.ndarray, runs: Sequence[dict[str, Any]], colour: str, label: str) -> None:
     """The runs' IQM at ``x`` as steps, with its 95% stratified bootstrap band."""
-    centre, low, high = stats.stratified_bootstrap_ci([_step_curves(runs, x)])
+    centre, low, high = stats.stratified_bootstrap_ci([step_values(runs, x)])
     axes.plot(x, centre, color=colour, drawstyle="steps-post", label=label)
     axes.fill_between(x, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
 
@@ -312,27 +313,25 @@ def _label(rank: int, record: dict[str, Any]) -> str:
     # matplotlib reads $...$ as mathematics (a stray one fails the drawing); the rank keeps a name that starts
     # with "_" from being dropped from the legend
     yours = " (yours)" if record.get("source", board.YOURS) == board.YOURS else ""
-    return f"{rank}. {record['method']}{yours}".replace("$", r"\$")
+    return _legend_text(f"{rank}. {record['method']}{yours}")
 
 
 def _plot(task: str, ranked: Sequence[dict[str, Any]], ranks: Sequence[int], file: Any) -> None:
     world, name = resolve(task)
     horizons = [
-        max((_horizon(run, r["protocol"]) for run in r["runs"]), default=0)
-        if r["protocol"]["kind"] == "learning"
-        else 0
+        max((horizon(run, r["protocol"]) for run in r["runs"]), default=0) if r["protocol"]["kind"] == "learning" else 0
         for r in ranked
     ]
     end = max(horizons, default=0) or world.protocol_of(name).budget
     grid = np.linspace(0, end, GRID_POINTS)
     figure = Figure(figsize=(8, 4.5), dpi=100)
     axes = figure.add_subplot()
-    for position, (rank, record, horizon) in enumerate(zip(ranks, ranked, horizons, strict=True)):
+    for position, (rank, record, last) in enumerate(zip(ranks, ranked, horizons, strict=True)):
         colour = f"C{position % 10}"
         if record["protocol"]["kind"] == "learning":
             # the line ends exactly at the record's last step; a run that ended before it (merged records' budgets
             # may differ) keeps its last success, as one that stopped once solved does
-            shown = np.append(grid[grid < horizon], horizon)
+            shown = np.append(grid[grid < last], last)
             _band(axes, shown, record["runs"], colour, _label(rank, record))
         else:
             final = [float(run["final"]["success"] or 0.0) for run in record["runs"]]
@@ -343,7 +342,78 @@ def _plot(task: str, ranked: Sequence[dict[str, Any]], ranks: Sequence[int], fil
     axes.set_ylim(-0.02, 1.02)
     axes.set_xlabel("environment steps")
     axes.set_ylabel("success rate (IQM over seeds)")
-    axes.set_title(task.replace("$", r"\$"))
+    axes.set_title(_legend_text(task))
+    _save(axes, figure, file)
+
+
+def plot_aggregate(result: aggregate.Aggregate, folder: str | Path) -> list[tuple[str, str, str]]:
+    """The aggregate's plots, where a method is aggregated: its performance profiles and, where one learns, its
+    IQM sample-efficiency curves, as ``folder/plots/aggregate-NAME-{profiles,curves}.png``.  Returns each one's
+    path under ``folder``, its alternative text and its caption."""
+    if not result.aggregated:
+        return []
+    stem, what = f"{PLOTS}/{_aggregate_anchor(result.name)}", _what(result.name)
+    profiles = (
+        "Performance profiles: the fraction of all runs whose normalized score is above tau, with 95% stratified "
+        "bootstrap bands."
+    )
+    plots = [(f"{stem}-profiles.png", _plot_profiles, f"performance profiles of {what}", profiles)]
+    if any(method.curve is not None for method in result.aggregated):
+        curves = (
+            f"IQM sample-efficiency curves: the IQM over all runs of the normalized score along {result.along}, "
+            "with 95% stratified bootstrap bands (learners only)."
+        )
+        plots.append((f"{stem}-curves.png", _plot_curves, f"IQM sample-efficiency curves of {what}", curves))
+    (Path(folder) / PLOTS).mkdir(parents=True, exist_ok=True)
+    for image, draw, _, _ in plots:
+        with atomic_write(Path(folder) / image, "wb") as f:
+            _readable(f)
+            draw(result, f)
+    return [(image, alt, caption) for image, _, alt, caption in plots]
+
+
+def _legend_text(text: str) -> str:
+    return text.replace("$", r"\$")  # matplotlib reads $...$ as mathematics
+
+
+def _plot_profiles(result: aggregate.Aggregate, file: Any) -> None:
+    lines = [(result.taus, *method.profile) for method in result.aggregated]
+    axes, figure = _aggregate_plot(result, lines, "performance profiles")
+    for tau, what in ((0, "random agent"), (1, "scripted expert")):
+        axes.axvline(tau, color="0.4", linestyle=":", linewidth=1)
+        axes.annotate(what, (tau, 1.0), fontsize="x-small", color="0.4", rotation=90, ha="right", va="top")
+    axes.set_ylim(-0.02, 1.02)
+    axes.set_xlabel("normalized score tau")
+    axes.set_ylabel("fraction of runs with score > tau")
+    _save(axes, figure, file)
+
+
+def _plot_curves(result: aggregate.Aggregate, file: Any) -> None:
+    axes, figure = _aggregate_plot(result, [m.curve for m in result.aggregated], "IQM sample-efficiency curves")
+    for level in (0, 1):
+        axes.axhline(level, color="0.4", linestyle=":", linewidth=1)
+    axes.set_xlabel(result.along)
+    axes.set_ylabel("normalized score (IQM over runs)")
+    _save(axes, figure, file)
+
+
+def _aggregate_plot(result: aggregate.Aggregate, lines: Sequence[Any], title: str) -> tuple[Any, Figure]:
+    """A figure with one line (x, y, low, high: steps with a band) per aggregated method, a method's colour the
+    same in every plot; a method without a line (None) is left out."""
+    figure = Figure(figsize=(8, 4.5), dpi=100)
+    axes = figure.add_subplot()
+    for position, (method, line) in enumerate(zip(result.aggregated, lines, strict=True)):
+        if line is None:
+            continue
+        x, centre, low, high = line
+        colour = f"C{position % 10}"
+        axes.plot(x, centre, color=colour, drawstyle="steps-post", label=_legend_text(method.label))
+        axes.fill_between(x, low, high, color=colour, alpha=0.2, linewidth=0, step="post")
+    axes.set_title(f"{title}: {_legend_text(_what(result.name))}")
+    return axes, figure
+
+
+def _save(axes: Any, figure: Figure, file: Any) -> None:
     axes.grid(alpha=0.3)
     axes.legend(loc="best", fontsize="small")
     figure.tight_layout()
@@ -372,7 +442,7 @@ def plot_levels(found: Sequence[dict[str, Any]], task: str, path: str | Path) ->
             if not end:
                 continue
             grid = np.linspace(0, end, GRID_POINTS)
-            _band(panel, grid, runs, f"C{index % 10}", record["method"].replace("$", r"\$"))
+            _band(panel, grid, runs, f"C{index % 10}", _legend_text(record["method"]))
         panel.set_title(f"level {number}: {node}", fontsize="small")
         panel.set_xlabel("episodes (whole run)")
         panel.set_ylim(-0.02, 1.02)

@@ -24,7 +24,7 @@ from ot_bench.io import atomic_write
 from ot_bench.registry import resolve
 from ot_bench.sweep import Result, grid, sweep
 
-from . import board
+from . import aggregate, board, tables
 
 SUITES_FILE = Path(__file__).with_name("reproduce.toml")
 
@@ -151,6 +151,30 @@ def _figure(figure: dict[str, str], entry: dict[str, Any]) -> str:
     return f"final {name} {final}"
 
 
+def _across_tasks(found: Sequence[dict[str, Any]], folder: Path) -> list[str]:
+    """The page's aggregates: per world and for the whole suite, the table, the probability of improvement and
+    the plots."""
+    from .html import plot_aggregate
+
+    lines = [
+        "", "## Across tasks", "",
+        "Normalized scores: a task's final metric (football's: the goal difference) at 0 for the random agent's "
+        "entry and 1 for the scripted expert's; aggregated with rliable's metrics (`ot-bench leaderboard "
+        "--aggregate all`).",
+    ]  # fmt: skip
+    for name in aggregate.names(aggregate.SUITE):
+        result = aggregate.aggregate(found, name)
+        lines += ["", f"### {'The whole suite' if name == aggregate.SUITE else name}", "", aggregate.describe(result)]
+        lines += ["", tables.markdown(aggregate.table(result))]
+        lines += [f"\n{task}: {why}" for task, why in result.unscaled.items()]
+        if len(result.aggregated) > 1:
+            lines += ["", "Probability of improvement, averaged over the tasks:", ""]
+            lines.append(tables.markdown(aggregate.improvement_table(result)))
+        for image, alt, _ in plot_aggregate(result, folder):
+            lines += ["", f"![{alt}]({image})"]
+    return lines
+
+
 FOOTBALL_DEMO = ["demo", "football/hard", "--seed", "2", "--max-steps", "300", "--quiet"]  # a seed with goals
 
 
@@ -169,12 +193,13 @@ def _football_as_it_plays(folder: Path) -> list[str]:
 
 
 def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, name: str = "RESULTS.md") -> Path:
-    """The results page (Markdown) and its level plots (``folder/plots/``): every figure of the seed beside ours,
-    from the entries ``found``."""
+    """The results page (Markdown) and its plots (``folder/plots/``): every figure of the seed beside ours, the
+    aggregates across tasks and the per-task rankings, from the entries ``found`` (the leaderboard's)."""
     from .html import plot_levels
 
     folder = Path(folder)
     (folder / "plots").mkdir(parents=True, exist_ok=True)
+    found = [{**entry, "source": board.SHIPPED} for entry in found]  # the leaderboard's entries
     by_label = {records.label(entry): entry for entry in found}
     lines = [
         "# The seed paper's results on ot-bench",
@@ -199,6 +224,7 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
             f"| `{figure['task']}` | {figure['method']} | {figure['seed']} | {_measured(figure, entry)} | {seeds} "
             f"| {budget} | {notes} |"
         )
+    lines += _across_tasks(found, folder)
     lines += ["", "## Every comparison, as the leaderboard ranks it", ""]
     lines.append(
         "Per task of the comparisons, every entry (the learners' and the floor and ceiling: a random agent and the "
@@ -209,17 +235,7 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
             continue
         for task in suite.task_ids:
             protocol = resolve(task)[0].protocol_of(resolve(task)[1])
-            lines += ["", f"### `{task}`", ""]
-            lines.append(f"| rank | method | seeds | budget | reached {protocol.threshold:g} | steps to threshold "
-                         f"| episodes to threshold | final {protocol.metric_name} | AUC |")  # fmt: skip
-            lines.append("|---|---|---|---|---|---|---|---|---|")
-            for row in board.table(found, task).itertuples(index=False):
-                lines.append(
-                    f"| {row.rank} | {row.method} | {row.seeds} | {board.format_count(row.budget)} | {row.reached} "
-                    f"| {board.format_count(row.steps_to_threshold)} | {board.format_count(row.episodes_to_threshold)} "
-                    f"| {board.format_interval(row.final, row.final_low, row.final_high)} "
-                    f"| {board.format_interval(row.auc, row.auc_low, row.auc_high)} |"
-                )
+            lines += ["", f"### `{task}`", "", tables.markdown(board.ranking(board.table(found, task), protocol))]
     level_tasks = sorted({e["task"] for e in found if any(run.get("levels") for run in e["runs"])})
     if level_tasks:
         lines += ["", "## Level curves (the seed's Figures 4, 6 and 7)", ""]

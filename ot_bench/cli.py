@@ -138,6 +138,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--runs", nargs="+", type=Path, default=[], metavar="PATH",
         help="your records, run directories or folders of them, ranked beside the entries",
     )  # fmt: skip
+    leaderboard.add_argument(
+        "--aggregate", metavar="NAME", help="across tasks instead: a world (its comparison's tasks) or all (every "
+        "world's, then the whole suite); IQM, optimality gap, probability of improvement over normalized scores",
+    )  # fmt: skip
     leaderboard.add_argument("--html", type=Path, metavar="DIR", help="also write the static page (tables, curves)")
 
     submit = commands.add_parser("submit", help="validate runs and write their leaderboard entry files")
@@ -424,6 +428,8 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
 
     found, problems = board.entries(args.runs)
     _report(problems)
+    if args.aggregate is not None:
+        return _aggregate(args, found)
     if args.task is None:
         tasks = sorted({r["task"] for r in found})
     elif "/" in args.task:
@@ -453,6 +459,24 @@ def cmd_leaderboard(args: argparse.Namespace) -> int:
         from .leaderboard.html import write_site
 
         print(f"wrote {write_site([r for r in found if r['task'] in tasks], args.html)}")
+    return 0
+
+
+def _aggregate(args: argparse.Namespace, found: list) -> int:
+    """``ot-bench leaderboard --aggregate NAME``: the aggregates' tables; with ``--html``, the site of their tasks
+    with the aggregates' sections."""
+    from .leaderboard import aggregate
+
+    if args.task is not None:
+        raise UsageError(f"ot-bench leaderboard: error: give TASK or --aggregate, not both (got {args.task!r} and "
+                         f"--aggregate {args.aggregate!r})")  # fmt: skip
+    results = [aggregate.aggregate(found, name) for name in aggregate.names(args.aggregate)]
+    print("\n\n".join(aggregate.text(result) for result in results))
+    if args.html:
+        from .leaderboard.html import write_site
+
+        tasks = {task for result in results for task in result.tasks}
+        print(f"wrote {write_site([r for r in found if r['task'] in tasks], args.html, results)}")
     return 0
 
 

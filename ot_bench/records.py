@@ -19,6 +19,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from . import __url__, __version__
 from .evaluation import Protocol
 from .io import write_json
@@ -145,6 +147,28 @@ def curve_metrics(curve: Sequence[dict[str, Any]], threshold: float, budget: int
         "episodes_to_threshold": None if reached is None else reached["episodes"],
         "auc": round(area / horizon, 6) if horizon else None,
     }
+
+
+def horizon(run: dict[str, Any], protocol: dict[str, Any]) -> int:
+    """Where a run's curve ends: its budget, or its last evaluation where that came later (a learner finishes the
+    episode or rollout it is in, so its final evaluation can fall a little past the budget)."""
+    last = run["curve"][-1]["env_steps"] if run["curve"] else 0
+    return max(int(run.get("budget") or protocol.get("budget") or 0), last)
+
+
+def step_values(runs: Sequence[dict[str, Any]], steps: Any, metric: str = "success", before: float = 0.0) -> np.ndarray:
+    """Each run's ``metric`` at each of ``steps``, shape (runs, steps), as :func:`curve_metrics` reads a curve:
+    an evaluation holds until the next, the last until the end, ``before`` (0) before the first."""
+    steps = np.asarray(steps, dtype=float)
+    out = np.full((len(runs), len(steps)), float(before))
+    for i, run in enumerate(runs):
+        if not run["curve"]:
+            continue
+        at = np.array([point["env_steps"] for point in run["curve"]], dtype=float)
+        values = np.array([point[metric] for point in run["curve"]], dtype=float)
+        last = np.searchsorted(at, steps, side="right") - 1
+        out[i] = np.where(last >= 0, values[np.maximum(last, 0)], before)
+    return out
 
 
 def finish_run(run: dict[str, Any], protocol: dict[str, Any]) -> dict[str, Any]:

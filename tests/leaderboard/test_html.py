@@ -9,62 +9,18 @@ import numpy as np
 from ot_bench import records
 from ot_bench.leaderboard import board
 from ot_bench.leaderboard import html as site
-from ot_bench.registry import resolve
+from ot_bench.testing import learning_record, policy_record
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def learner(task, method, curves, source=board.YOURS, budget=10_000, **fields):
     """A learning record: one run per curve, each a list of (env_steps, success)."""
-    record = records.new(task, method, resolve(task)[0].protocol, "learning", {"lr": 0.001}, **fields)
-    record["protocol"]["budget"] = budget
-    record["runs"] = [
-        records.finish_run(
-            {
-                "seed": seed,
-                "status": "complete",
-                "budget": budget,
-                "curve": [
-                    {"env_steps": steps, "episodes": steps // 100, "success": success, "return": success}
-                    for steps, success in curve
-                ],
-                "final": {
-                    "success": curve[-1][1] if curve else 0.0,
-                    "return": curve[-1][1] if curve else None,
-                    "env_steps": budget,
-                    "episodes": budget // 100,
-                },
-                "commit": "abc123",
-                "hardware": {"cpus": 2},
-                "runtime_s": 12.5,
-                "date": "2026-01-01T00:00:00+00:00",
-            },
-            record["protocol"],
-        )
-        for seed, curve in enumerate(curves)
-    ]
-    return {**records.validate(record), "source": source}
+    return learning_record(task, method, curves, budget, source, **fields)
 
 
 def policy(task, method, successes, source=board.SHIPPED):
-    record = records.new(task, method, resolve(task)[0].protocol, "policy", {"agent": method})
-    record["runs"] = [
-        records.finish_run(
-            {
-                "seed": seed,
-                "status": "complete",
-                "curve": [],
-                "final": {"success": success, "return": success, "env_steps": None, "episodes": None},
-                "commit": "",
-                "hardware": {},
-                "runtime_s": None,
-                "date": "2026-01-01T00:00:00+00:00",
-            },
-            record["protocol"],
-        )
-        for seed, success in enumerate(successes)
-    ]
-    return {**records.validate(record), "source": source}
+    return policy_record(task, method, successes, source)
 
 
 def board_records():
@@ -236,7 +192,7 @@ def test_the_same_records_give_the_same_files(tmp_path, monkeypatch):
 def test_a_run_is_a_step_function_of_its_evaluations():
     grid = np.array([0, 999, 1_000, 2_500, 3_000, 9_000])
     runs = [{"curve": [{"env_steps": 1_000, "success": 0.5}, {"env_steps": 3_000, "success": 0.8}]}, {"curve": []}]
-    curves = site._step_curves(runs, grid)
+    curves = records.step_values(runs, grid)
     assert curves.tolist() == [[0, 0, 0.5, 0.5, 0.8, 0.8], [0, 0, 0, 0, 0, 0]]
 
 
