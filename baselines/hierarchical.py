@@ -444,9 +444,12 @@ class HierarchicalLearner(Learner):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.learned, self.refining = state["learned"], state["refining"]
-        for task, calls in state["call_states"].items():
+        if "call_states" not in state:  # a checkpoint from before call_starts: it goes on as it learned
+            self.call_states, self.config = {}, {"call_starts": 0.0, "call_states": 1, **self.config}
+        for task, calls in state.get("call_states", {}).items():
             self.call_states[task].load_state_dict(calls)
-        checkpoint.set_generator_state(self._starts_rng, state["starts_rng"])
+        if "starts_rng" in state:
+            checkpoint.set_generator_state(self._starts_rng, state["starts_rng"])
         for index, (level, node) in enumerate(self.order):
             saved = state["agents"].get(node.task)
             if saved is not None:
