@@ -49,9 +49,10 @@ CURVE_COLUMNS = (
 
 # What promotes a level: the greedy evaluation's success, or the recent training episodes' (the paper's curves).
 PROMOTE_ON = ("evaluation", "training")
-# How a learned child's transition is discounted when a level refines with its children: by its exact duration,
+# How a learned child's transition is discounted when a level refines with its children: by its exact duration at
+# the primitive steps' discount (as ovi's), at the world's gamma that the template's gamma ** d uses ("duration"),
 # or as the template it replaced (gamma ** d, the expected horizon).
-CHILDREN_DISCOUNTS = ("exact", "template")
+CHILDREN_DISCOUNTS = ("exact", "duration", "template")
 # The purpose suffix of a node's SMDPs whose templates gave way to the learned children (refine_with_children).
 COMPOSED = "-composed"
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
@@ -270,8 +271,8 @@ class HierarchicalLearner(Learner):
             # A goal-conditioned world never terminates: reaching the goal ends the episode.
             terminated = step.terminated or bool(step.info.get("is_success"))
             mask = None if terminated or step.truncated else explore.mask(env.unwrapped)
-            exact = bool(suffix) and self.config["children_discount"] == "exact"
-            discount = self._discount(node, step.action >= env.n_templates, step.info, exact=exact)
+            children = self.config["children_discount"] if suffix else "template"
+            discount = self._discount(node, step.action >= env.n_templates, step.info, children)
             agent.observe(
                 step.observation, step.action, step.reward, step.next_observation, terminated, discount,
                 step.info["duration"], step.truncated, mask,
@@ -295,20 +296,24 @@ class HierarchicalLearner(Learner):
     def _masked(self) -> bool:
         return bool(self.config["mask_unavailable"])
 
-    def _discount(self, node: Node, primitive: bool, info: dict[str, Any], exact: bool = False) -> float:
+    def _discount(self, node: Node, primitive: bool, info: dict[str, Any], children: str = "template") -> float:
         """A primitive step: ``primitive_gamma`` (where the config sets one; else the world's gamma).
 
-        A template top-down: the wrapper's ``gamma ** d`` (the paper's A.2.3, the world's gamma);
-        a learned option (bottom-up, or with ``exact``: a learned child top-down) the exact
-        ``primitive_gamma ** duration``.  Where a world gives discounts per decision (no horizon:
+        A template top-down: the wrapper's ``gamma ** d`` (the paper's A.2.3, the world's gamma).
+        A learned option bottom-up: the exact ``primitive_gamma ** duration``; top-down (a learned
+        child in its template's place, ``children``): that (``"exact"``), the world's
+        ``gamma ** duration`` (``"duration"``: the template's discount with its real length), or
+        the template's (``"template"``).  Where a world gives discounts per decision (no horizon:
         stacking, football) both learners discount a decision by the level's ``gamma``, as the
         paper's baselines do.
         """
         gamma = self.config.get("primitive_gamma", node.gamma)
         if primitive:
             return gamma
-        if (self.top_down and not exact) or node.horizon is None:
+        if node.horizon is None or (self.top_down and children == "template"):
             return info["discount"]
+        if self.top_down and children == "duration":
+            return node.gamma ** info["duration"]
         return gamma ** info["duration"]
 
     def _level_seed(self, index: int) -> int:

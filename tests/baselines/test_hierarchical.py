@@ -124,9 +124,10 @@ def test_refining_with_children_puts_the_learned_levels_in_their_templates_place
     assert not isinstance(with_templates.options[slot], LearnedOption)
     info = {"duration": 7, "discount": 0.5}  # a child's option ran 7 steps; the template's d would say 0.5
     gamma = learner.config["primitive_gamma"]
-    assert learner._discount(top, False, info, exact=True) == pytest.approx(gamma**7)
-    assert learner._discount(top, False, info) == 0.5
-    with pytest.raises(ValueError, match="unknown children_discount 'none'; valid: exact, template"):
+    assert learner._discount(top, False, info, "exact") == pytest.approx(gamma**7)
+    assert learner._discount(top, False, info, "duration") == pytest.approx(top.gamma**7)  # the template's gamma
+    assert top.gamma != gamma and learner._discount(top, False, info) == 0.5
+    with pytest.raises(ValueError, match="unknown children_discount 'none'; valid: exact, duration, template"):
         make_learner("ours", "craft/make-stick", {"children_discount": "none"})
 
 
