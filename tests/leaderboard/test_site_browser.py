@@ -25,7 +25,7 @@ SHOWN = ("craft", "football")  # an aggregate with methods and plots, and one wi
 def chromium(playwright) -> str | None:
     """A Chromium to drive: OT_BENCH_CHROMIUM, else Playwright's own, else the system's."""
     if os.environ.get("OT_BENCH_CHROMIUM"):
-        return os.environ["OT_BENCH_CHROMIUM"]
+        return os.environ["OT_BENCH_CHROMIUM"] if Path(os.environ["OT_BENCH_CHROMIUM"]).is_file() else None
     if Path(playwright.chromium.executable_path).exists():
         return playwright.chromium.executable_path
     return next(filter(None, map(shutil.which, ("chromium", "chromium-browser", "google-chrome"))), None)
