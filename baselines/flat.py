@@ -1,4 +1,4 @@
-"""flat-dqn: a flat learner on primitive actions, no hierarchy (the seed's flat baselines).
+"""flat-dqn: a flat learner on primitive actions, no hierarchy (the paper's flat baselines).
 
 stable-baselines3 does the learning: DQN on Craft's primitive actions and on
 football's one-player view (the active player, the built-in AI playing his

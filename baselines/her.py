@@ -1,4 +1,4 @@
-"""her: option templates top-down with hindsight experience replay (the seed's "alongside expert help").
+"""her: option templates top-down with hindsight experience replay (the paper's "alongside expert help").
 
 The learner of ``ours`` (:mod:`.ours`), each level's memory being
 stable-baselines3's ``HerReplayBuffer`` (with the SMDP discounts kept): a

@@ -1,9 +1,9 @@
-"""ovi: option-value iteration, learning a hierarchy bottom-up (the seed's baseline).
+"""ovi: option-value iteration, learning a hierarchy bottom-up (the paper's baseline).
 
 The lowest level first with primitive actions, then each higher level over
 the options already learned below it, with the exact horizon: an option's
 transition is discounted by ``gamma ** duration``.  Same network and
-hyperparameters as ``ours`` (seed A.2.3).
+hyperparameters as ``ours`` (the paper's A.2.3).
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""The seed's learning comparisons as `ot-bench train` runs, with their speed and the seed's figures beside ours.
+"""The paper's learning comparisons as `ot-bench train` runs, with their speed and the paper's figures beside ours.
 
     python bench/learners.py craft      [--seeds 5] [--budget 300000] [--jobs 2] [--out bench-runs]
     python bench/learners.py stacking   [--tasks stack-3] [--learners ours hac]
     python bench/learners.py football   [--budget 900000] [--config ours=FILE ...]
 
-The suites (tasks, learners, seeds, budgets) and the seed's figures are
+The suites (tasks, learners, seeds, budgets) and the paper's figures are
 ``leaderboard/reproduce.toml``'s, the comparisons `ot-bench reproduce` runs;
 this script adds the wall-clock time and steps per second, ``--beyond`` and
 per-learner ``--config`` for experiments.
@@ -20,7 +20,7 @@ over the seeds that did, and how many did), the final success or goal
 difference (for hierarchical learners: of the composed agent, once every
 level is learned), the wall-clock time and the learner's steps per second
 (environment plus learning), the level seed 0 ended on with its success, and
-the seed's figure for the same entry.  ``--report`` only summarises the runs
+the paper's figure for the same entry.  ``--report`` only summarises the runs
 already finished in ``--out``.
 """
 
@@ -39,7 +39,7 @@ from ot_bench.leaderboard import reproduce
 from ot_bench.registry import resolve
 from ot_bench.sweep import Cell, run_cell
 
-# The comparisons and the seed's figures: leaderboard/reproduce.toml (what `ot-bench reproduce` runs).
+# The comparisons and the paper's figures: leaderboard/reproduce.toml (what `ot-bench reproduce` runs).
 SUITES = {name: suite for name, suite in reproduce.suites().items() if name in ("craft", "stacking", "football")}
 SEED_FIGURES = {(f["task"], f["method"]): f"{f['seed']} ({f['table']})" for f in reproduce.figures()}
 
@@ -137,7 +137,7 @@ def main() -> None:
     header = (
         f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "
         f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  "
-        f"{'last level (seed 0)':<22} seed's figure"
+        f"{'last level (seed 0)':<22} paper's figure"
     )
     print(header)
     for (task, learner), results in by_cell.items():

@@ -4,7 +4,7 @@ A hierarchy is a tree of tasks.  Each node learns its task with the option
 templates of its subtasks (and, where allowed, the primitive actions);
 level 1 is the root, level ``k + 1`` the subtasks of level ``k``.  Learning
 top-down goes from level 1 down, each level with templates in place of the
-levels below; bottom-up goes the other way.  Discounts follow the seed's
+levels below; bottom-up goes the other way.  Discounts follow the paper's
 A.2.3: ``gamma`` per primitive step and ``gamma ** horizon`` per template,
 ``horizon`` being the expected horizon ``d`` of the node's task.
 """
@@ -31,7 +31,7 @@ class Node:
         """The discount of one template step: ``gamma ** horizon``, or ``gamma`` where no horizon is given.
 
         None where the node has no templates.  (Craft discounts by the expected
-        horizon, seed A.2.3; stacking and football give a discount per level.)
+        horizon, the paper's A.2.3; stacking and football give a discount per level.)
         """
         if not self.subtasks:
             return None

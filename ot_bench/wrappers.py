@@ -37,7 +37,7 @@ class OptionTemplateWrapper(gym.Wrapper):
 
     * ``duration``: primitive steps taken; ``option``: the option's name;
     * ``discount``: what a learner discounts this transition by, ``gamma`` for a
-      primitive and ``gamma ** d`` for a template (seed A.2.3);
+      primitive and ``gamma ** d`` for a template (the paper's A.2.3);
     * ``precondition_failed``: True when the chosen template could not start;
       the step was then one step of doing nothing (the world unchanged, one
       step of the episode's budget spent, reward as the world gives it).

@@ -64,7 +64,7 @@ class CraftEnv(gym.Env):
     Terminated when the goal item enters the inventory; truncated after the
     task's ``max_steps`` (100 per instruction of its flat policy sketch: get
     wood 100, make stick 200, make bridge 300, make axe and get gold 400, get
-    gem 500, as in the seed's A.2.2).
+    gem 500, as in the paper's A.2.2).
 
     ## Arguments
 

@@ -1,4 +1,4 @@
-"""Craft's option templates and task hierarchies (the seed's Table 5), read off the policy sketches.
+"""Craft's option templates and task hierarchies (the paper's Table 5), read off the policy sketches.
 
 Every task has one instant template, "give <goal>", that puts exactly one
 unit of the task's goal item in the inventory in one step (the world is

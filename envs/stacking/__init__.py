@@ -1,7 +1,7 @@
 """The MuJoCo Fetch-and-Stack world: a gripper stacks 1 to 4 blocks, with controller option templates.
 
 Folder map: ``world.toml`` (geometry, physics, controller settings),
-``hyperparameters.toml`` (the seed's Table 8), ``engine.py`` (the MuJoCo
+``hyperparameters.toml`` (the paper's Table 8), ``engine.py`` (the MuJoCo
 scene and its stepping), ``env.py`` (the goal-conditioned Gymnasium adapter),
 ``templates.py`` (the controllers as option templates, and the hierarchy),
 ``expert.py`` (the scripted composition).  Importing :mod:`ot_bench` registers

@@ -1,4 +1,4 @@
-"""Stacking's option templates: state-feedback controllers on the true state (seed A.3), and the hierarchy.
+"""Stacking's option templates: state-feedback controllers on the true state (the paper's A.3), and the hierarchy.
 
 Level 2 ("learn one placement") offers five motions per block ``i``, each
 timing out after 30 steps:

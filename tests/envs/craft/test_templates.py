@@ -1,4 +1,4 @@
-"""Craft's option templates and hierarchies (seed Table 5 and Table 7)."""
+"""Craft's option templates and hierarchies (the paper's Table 5 and Table 7)."""
 
 import gymnasium as gym
 import numpy as np

@@ -21,7 +21,7 @@ def test_the_hierarchy_is_the_seeds():
 def test_level_one_offers_attack_and_defend_with_their_preconditions():
     env = make("football/easy", level=1)
     observation, _ = env.reset(seed=0)  # our kickoff: we have the ball
-    assert observation.tolist() == [0.0, 1.0, 0.0]  # level 1 sees ball ownership only (seed A.4.1)
+    assert observation.tolist() == [0.0, 1.0, 0.0]  # level 1 sees ball ownership only (the paper's A.4.1)
     assert make("football/easy", level=2).reset(seed=0)[0].shape == (115,)
     _, _, _, _, info = env.step(1)  # defend cannot start
     assert info["precondition_failed"] and info["duration"] == 1
