@@ -1,6 +1,6 @@
-"""The README's user journeys (evaluate your agent; add a result to the leaderboard; the regression check in
-CI) run as written: the first two with this environment's ot-bench, the third from the installed wheel in a
-folder that holds only the user's agent."""
+"""The README's user journeys (evaluate your agent, ending with it in craft's aggregate; add a result to the
+leaderboard; the regression check in CI) run as written: the first two with this environment's ot-bench, the
+third from the installed wheel in a folder that holds only the user's agent."""
 
 import re
 import shutil
@@ -29,6 +29,13 @@ def test_the_journey_runs_as_written(tmp_path, number):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr[-3000:]
     assert "<- yours" in result.stdout
+    if number == 1:  # it ends with your method in craft's aggregate: its interval, its P(improvement) over ours
+        aggregate = result.stdout.split("craft across 4 tasks", 1)[1]
+        (mine,) = [line for line in aggregate.splitlines() if "make_policy <- yours" in line]
+        assert " 4/4 " in mine and re.search(r"-?\d\.\d\d \[-?\d\.\d\d, -?\d\.\d\d\]", mine)
+        header, *rows = aggregate.split("probability of improvement", 1)[1].splitlines()[1:]
+        (row,) = [line for line in rows if line.lstrip().startswith("make_policy (yours)")]
+        assert "ours" in header.split() and len(re.findall(r"\d\.\d\d \[\d\.\d\d, \d\.\d\d\]", row)) >= 3
     if number == 2:
         assert (tmp_path / "my-entries" / "craft" / "get-wood" / "ours.json").exists()
         assert (tmp_path / "site" / "index.html").exists()
