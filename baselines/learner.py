@@ -21,7 +21,7 @@ import torch
 
 from ot_bench.data import load_toml
 from ot_bench.evaluation import EVALUATION_SEEDS, Score
-from ot_bench.registry import resolve
+from ot_bench.registry import resolve, worlds
 
 from . import checkpoint
 
@@ -32,18 +32,34 @@ Callback = Callable[["Learner", dict[str, Any]], None]
 def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[str, Any]:
     """The hyperparameters of a world from each family's file, later ones adding to earlier ones.
 
-    A world missing from any family is one the learner does not apply to; the error lists those it does.
+    A family's file is ``configs/<family>/<world>.toml``; a world with none there (another package's) may ship
+    the family's table itself (``World.learner_configs``).  A world with neither for some family is one the
+    learner does not apply to; the error lists those it does and says how a world ships its own.
     """
     config: dict[str, Any] = {}
     for family in families:
         file = CONFIGS / family / f"{world}.toml"
-        if not file.exists():
-            known = set.intersection(*({f.stem for f in (CONFIGS / f).glob("*.toml")} for f in families))
+        table = load_toml(file) if file.exists() else _world_config(world, family)
+        if table is None:
+            known = set.intersection(*(_configured(f) for f in families))
             raise ValueError(
-                f"learner {learner!r} does not apply to the {world} world; it learns in: {', '.join(sorted(known))}"
+                f"learner {learner!r} does not apply to the {world} world; it learns in: {', '.join(sorted(known))} "
+                f"(a world ships its own defaults for the learner as learner_configs={{{family!r}: ...}})"
             )
-        config.update(load_toml(file))
+        config.update(table)
     return config
+
+
+def _world_config(world: str, family: str) -> dict[str, Any] | None:
+    """The world's own defaults for ``family``, where the world is registered and ships them."""
+    found = {w.name: w for w in worlds()}.get(world)
+    return None if found is None else found.learner_config(family)
+
+
+def _configured(family: str) -> set[str]:
+    """The worlds with defaults for ``family``: a file here, or their own."""
+    files = {f.stem for f in (CONFIGS / family).glob("*.toml")}
+    return files | {w.name for w in worlds() if w.learner_config(family) is not None}
 
 
 def merged(defaults: dict[str, Any], overrides: dict[str, Any], learner: str) -> dict[str, Any]:

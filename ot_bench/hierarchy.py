@@ -11,7 +11,7 @@ A.2.3: ``gamma`` per primitive step and ``gamma ** horizon`` per template,
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -77,6 +77,45 @@ class Hierarchy:
             tuple(node(task) for task, d in depth.items() if d == level) for level in range(1, max(depth.values()) + 1)
         )
         return cls(world, root, levels)
+
+    @classmethod
+    def from_data(cls, world: str, root: str, nodes: Mapping[str, Mapping[str, Any]]) -> Hierarchy:
+        """The hierarchy of ``root`` from a table of nodes, as a world's data file holds them (TOML, JSON).
+
+        ``nodes`` maps each task that is learned to what it learns with::
+
+            {"doorkey-8x8": {"templates": ["go-to-key", "open-door"], "gamma": 0.99},
+             "go-to-key": {"primitives": True, "gamma": 0.99}, ...}
+
+        ``templates``: the subtasks whose option templates the node chooses among,
+        in action order (default none); ``primitives``: whether it may also take the
+        primitive actions (default: only where it has no templates); ``gamma``: its
+        discount per primitive step (required); ``horizon``: the expected horizon ``d``
+        of its task, a template step then discounted by ``gamma ** d`` (default: none,
+        a template step discounted by ``gamma``).  A template whose subtask has no
+        table of its own is a fixed controller: nothing below it is learned.  Unknown
+        keys and a node that learns with nothing are errors naming the node.
+        """
+        allowed = {"templates", "primitives", "gamma", "horizon"}
+        if root not in nodes:
+            raise ValueError(f"{world}/{root}: the hierarchy's nodes have no table for the root task {root!r}")
+
+        def node(task: str) -> Node | None:
+            table = nodes.get(task)
+            if table is None:
+                return None
+            unknown = sorted(set(table) - allowed)
+            if unknown:
+                raise ValueError(f"{world} hierarchy node {task!r}: unknown keys {unknown}; valid: {sorted(allowed)}")
+            if "gamma" not in table:
+                raise ValueError(f"{world} hierarchy node {task!r} has no gamma (its discount per primitive step)")
+            templates = tuple(table.get("templates", ()))
+            primitives = bool(table.get("primitives", not templates))
+            if not templates and not primitives:
+                raise ValueError(f"{world} hierarchy node {task!r} learns with nothing: give templates or primitives")
+            return Node(task, templates, primitives, table.get("horizon"), float(table["gamma"]))
+
+        return cls.build(world, root, node)
 
     def level(self, number: int) -> tuple[Node, ...]:
         if not isinstance(number, int) or not 1 <= number <= len(self.levels):

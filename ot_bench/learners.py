@@ -14,7 +14,8 @@ Learners are found in two places:
 * the ``ot_bench.learners`` entry-point group: a package offers a learner with
   ``NAME = package.module:Class`` under ``[options.entry_points]`` (or
   ``[project.entry-points."ot_bench.learners"]``); ot-bench's reference
-  learners are offered this way, by its own ``setup.cfg``;
+  learners are offered this way, by its own ``setup.cfg``, as worlds are in
+  ``ot_bench.worlds`` (one mechanism for both: :mod:`ot_bench.plugins`);
 * :func:`register_learner`, for a class of one's own in a script.
 
 Listing the names imports nothing; a learner's module is imported when the
@@ -27,15 +28,13 @@ be importable by its module's name.
 
 from __future__ import annotations
 
-import importlib
 import os
 import re
-from importlib import metadata
-from typing import Any
 
+from . import plugins
 from .registry import UnknownNameError
 
-ENTRY_POINTS = "ot_bench.learners"
+ENTRY_POINTS = plugins.LEARNERS
 ENVIRONMENT = "OT_BENCH_LEARNERS"
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")  # a learner's name is a folder of run directories
 
@@ -73,7 +72,7 @@ def learner_class(name: str) -> type:
     if isinstance(found, type):
         return found
     try:
-        return _load(specs[name])
+        return plugins.load(specs[name])
     except (ImportError, AttributeError) as error:
         raise ImportError(f"learner {name!r} ({specs[name]}) cannot be imported: {error}") from error
 
@@ -95,7 +94,7 @@ def portable_spec(name: str) -> str | None:
     spec = _spec(learner)
     if isinstance(learner, type):
         try:
-            importable = _load(spec) is learner
+            importable = plugins.load(spec) is learner
         except (ImportError, AttributeError):
             importable = False
         if not importable:
@@ -114,12 +113,7 @@ def _environment() -> dict[str, str]:
 
 def _specs() -> dict[str, str]:
     """Every learner's name and ``module:Class``: the entry points', then the environment's, then the registered."""
-    specs = {}
-    # Every distribution on the path, not only the first of each name (as entry_points() reads them): a stale
-    # ot_bench.egg-info left in a source checkout must not hide the installed learners.  First on the path wins.
-    for distribution in metadata.distributions():
-        for entry in distribution.entry_points.select(group=ENTRY_POINTS):
-            specs.setdefault(entry.name, entry.value)
+    specs = {name: offer.value for name, offer in plugins.offers(ENTRY_POINTS).items()}
     specs.update(_environment())
     specs.update({name: _spec(learner) for name, learner in _REGISTERED.items()})
     return specs
@@ -127,14 +121,6 @@ def _specs() -> dict[str, str]:
 
 def _spec(learner: type | str) -> str:
     return learner if isinstance(learner, str) else f"{learner.__module__}:{learner.__qualname__}"
-
-
-def _load(spec: str) -> Any:
-    module, _, attributes = spec.partition(":")
-    found: Any = importlib.import_module(module)
-    for attribute in attributes.split("."):
-        found = getattr(found, attribute)
-    return found
 
 
 __all__ = ["check_world", "learner_class", "learner_names", "portable_spec", "register_learner"]
