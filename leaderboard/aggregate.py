@@ -11,13 +11,14 @@ runs of the current version on every task of the aggregate; the table lists, for
 lack.  The random agent and the scripted expert are the scale itself (0 and 1 by construction) and are not
 aggregated.  Per method: the IQM, mean, median and optimality gap of its normalized scores
 (:mod:`ot_bench.stats`), each with a 95% stratified bootstrap interval (runs resampled within each task,
-:data:`REPS` resamples: rliable's count for profiles, which keeps the command line under a second where its
-default of 50,000 for intervals would not); between every two methods the probability of improvement with
-its interval (each method's runs resampled independently); the performance profile (the fraction of runs
-scoring above each tau) with its band; and, for methods that learn, the IQM sample-efficiency curve: the
-normalized score of every run along environment steps (a run's evaluation holding until the next; before the
-first it has no agent: success 0, or the random agent's goal difference) with its band.  Where the tasks'
-protocols give different budgets (the suite), the curve runs along the fraction of each task's budget.
+:data:`REPS` resamples: rliable's count for profiles; an aggregate of the shipped entries then takes under a
+second, where rliable's 50,000 for intervals would be 25 times the work); between every two methods the
+probability of improvement with its interval (each method's runs resampled independently); the performance
+profile (the fraction of runs scoring above each tau) with its band; and, for methods that learn, the IQM
+sample-efficiency curve: the normalized score of every run along environment steps (a run's evaluation
+holding until the next; before the first it has no agent: success 0, or the random agent's goal difference)
+with its band.  Where the tasks' protocols give different budgets (the suite), the curve runs along the
+fraction of each task's budget.
 """
 
 from __future__ import annotations
@@ -184,8 +185,8 @@ def aggregate(found: Iterable[dict[str, Any]], name: str, reps: int = REPS) -> A
         method.mean = stats.bootstrap_ci([strata], stats.aggregate_mean, reps)
         method.median = stats.bootstrap_ci([strata], stats.aggregate_median, reps)
         method.gap = stats.bootstrap_ci([strata], stats.optimality_gap, reps)
-    pooled = np.concatenate([method.scores[task] for method in complete for task in tasks]) if complete else []
-    taus = np.linspace(min(0.0, *pooled), max(1.0, *pooled), PROFILE_POINTS) if complete else np.linspace(0, 1, 2)
+    pooled = np.concatenate([method.scores[task] for method in complete for task in tasks] or [np.zeros(1)])
+    taus = np.linspace(min(0.0, pooled.min()), max(1.0, pooled.max()), PROFILE_POINTS)  # the random agent to the top
     for method in complete:
         strata = [method.scores[task] for task in tasks]
         method.profile = stats.bootstrap_ci([strata], lambda t, axis: stats.score_distribution(t, taus, axis), reps)

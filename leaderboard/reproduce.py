@@ -193,7 +193,7 @@ def _football_as_it_plays(folder: Path) -> list[str]:
 
 
 def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, name: str = "RESULTS.md") -> Path:
-    """The results page (Markdown) and its plots (``folder/plots/``): every figure of the seed beside ours, the
+    """The results page (Markdown) and its plots (``folder/plots/``): every figure of the paper beside ours, the
     aggregates across tasks and the per-task rankings, from the entries ``found`` (the leaderboard's)."""
     from .html import plot_levels
 

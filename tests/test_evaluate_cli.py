@@ -47,7 +47,7 @@ def test_the_scripted_expert_solves_every_episode_and_is_ranked(tmp_path, capsys
     assert run["final"]["success"] == 1.0 and run["final"]["failed"] == 0 and run["auc"] is None
     assert "the policy protocol, 30 evaluation episodes" in stdout
     assert "seed 0: success 1.00" in stdout and f"record: {out}" in stdout
-    header, *rows = stdout[stdout.index(" rank ") :].splitlines()
+    header, *rows = stdout[stdout.index("\nrank ") + 1 :].splitlines()
     assert "final success rate IQM [95% CI]" in header
     mine = [row for row in rows if "scripted_expert <- yours" in row]
     assert len(mine) == 1 and "1.00 [1.00, 1.00]" in mine[0]
