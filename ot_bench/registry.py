@@ -318,7 +318,8 @@ def discover(rescan: bool = False) -> None:
     if rescan or not _scanned:
         _scanned = True
         loaded = set(_WORLDS) | set(_PROBLEMS)
-        _PENDING.update({name: offer for name, offer in plugins.offers(ENTRY_POINTS).items() if name not in loaded})
+        found = sorted(plugins.offers(ENTRY_POINTS).values(), key=lambda offer: (not _own(offer), offer.name))
+        _PENDING.update({offer.name: offer for offer in found if offer.name not in loaded})
     for name, offer in list(_PENDING.items()):
         del _PENDING[name]
         try:
@@ -330,6 +331,11 @@ def discover(rescan: bool = False) -> None:
             problem = f"world plugin {name!r} ({offer.value}, from {offer.distribution}) {plugins.one_line(error)}"
             _PROBLEMS[name] = problem
             LOG.warning("ot-bench: skipped %s", problem)
+
+
+def _own(offer: plugins.Offer) -> bool:
+    """An entry point of ot-bench itself: its worlds come first, in every listing."""
+    return offer.distribution.split()[0] == "ot-bench"
 
 
 def _load_world(offer: plugins.Offer) -> None:

@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 import ot_bench
+from ot_bench import plugins
 from ot_bench.cli import main
 
 
@@ -117,6 +118,12 @@ def test_the_console_script_is_installed():
 
 
 def test_the_readme_table_is_the_current_listing(capsys):
+    """The README's table lists ot-bench's own worlds: rows of another installed package's world are left out."""
+    own = {name for name, offer in plugins.offers(plugins.WORLDS).items() if offer.distribution.startswith("ot-bench ")}
+    assert {"craft", "football", "stacking"} <= own
     code, out, _ = run(capsys, "list", "--markdown")
+    lines = [
+        line for line in out.splitlines(keepends=True) if not line.startswith("| `") or line[3:].split("/")[0] in own
+    ]
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert code == 0 and out in readme, "README's table is stale: paste `ot-bench list --markdown` into it"
+    assert code == 0 and "".join(lines) in readme, "README's table is stale: paste `ot-bench list --markdown` into it"
