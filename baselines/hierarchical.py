@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import fnmatch
 import itertools
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -53,6 +53,9 @@ PROMOTE_ON = ("evaluation", "training")
 # the primitive steps' discount (as ovi's), at the world's gamma that the template's gamma ** d uses ("duration"),
 # or as the template it replaced (gamma ** d, the expected horizon).
 CHILDREN_DISCOUNTS = ("exact", "duration", "template")
+# Where the levels keep learning once each is learned (refine): each on its own SMDP in turn, or all at once in the
+# composed agent's episodes on the task's env, each level from its own choices there.
+REFINE_IN = ("levels", "composed")
 # The purpose suffix of a node's SMDPs whose templates gave way to the learned children (refine_with_children).
 COMPOSED = "-composed"
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
@@ -108,15 +111,17 @@ class LevelPolicy:
     pass (``choose_many``): each choice with the options that can start in its
     world (where ``masked``), epsilon-greedy with ``epsilon`` (``None``: the
     agent's decayed exploration epsilon) drawing from its own policy's ``rng``.
-    Called on an observation alone, it chooses in ``world``.
+    Called on an observation alone, it chooses in ``world``.  ``on_choices``, where
+    set, sees each batch of choices with the actions chosen.
     """
 
     def __init__(
         self, agent: SMDPDQN, templates: Sequence[OptionTemplate], masked: bool, epsilon: float | None = 0.0,
         rng: np.random.Generator | None = None, world: Any = None,
+        on_choices: Callable[[Sequence[Choice], list[int]], None] | None = None,
     ) -> None:  # fmt: skip
         self.agent, self.templates, self.masked = agent, list(templates), masked
-        self.epsilon, self.rng, self.world = epsilon, rng, world
+        self.epsilon, self.rng, self.world, self.on_choices = epsilon, rng, world, on_choices
         self.primitives = [True] * (agent.n_actions - len(self.templates))
         self.batch_key = (id(agent), epsilon)  # one network, one exploration setting: one batch
 
@@ -135,7 +140,70 @@ class LevelPolicy:
         epsilon = self.agent.epsilon if self.epsilon is None else self.epsilon
         observations = [choice.observation for choice in choices]
         masks = [choice.policy.mask(choice.world) for choice in choices]
-        return self.agent.choose_many(observations, masks, epsilon, [choice.policy.rng for choice in choices])
+        actions = self.agent.choose_many(observations, masks, epsilon, [choice.policy.rng for choice in choices])
+        if self.on_choices is not None:
+            self.on_choices(choices, actions)
+        return actions
+
+
+class ComposedTransitions:
+    """Each level's SMDP transitions, read off the composed agent's episodes (``refine_in = "composed"``).
+
+    A level's choice opens a transition in its world.  It closes when the level
+    chooses again (its sub-option ended), when a level above it chooses (its own
+    option ended: terminated if its task's termination holds, else timed out),
+    or when the episode ends.  A level's reward is its task's: the env's for the
+    root, 1 when its termination holds for the levels below (their envs' sparse
+    goal reward).  Each transition is discounted as the level's own SMDP would
+    discount it (a learned child as ``children_discount`` says).
+    """
+
+    def __init__(self, learner: HierarchicalLearner) -> None:
+        self.learner, self.hierarchy = learner, learner.hierarchy
+        self.depth = {node.task: level for level, nodes in enumerate(self.hierarchy.levels, 1) for node in nodes}
+        self.termination = {task: learner.world.template(task).termination for task in self.hierarchy.tasks}
+        self.task_of = {id(agent): task for task, agent in learner.agents.items()}
+        self.mask = {task: learner._level_policy(task).mask for task in learner.agents}
+        self.open: dict[int, dict[str, list[Any]]] = {}  # id(world) -> task -> [observation, action, start, reward]
+
+    def chose(self, choices: Sequence[Choice], actions: list[int]) -> None:
+        """A batch of one level's choices (one network's), with the actions chosen."""
+        task = self.task_of[id(choices[0].policy.agent)]
+        for choice, action in zip(choices, actions, strict=True):
+            world, opened = choice.world, self.open.setdefault(id(choice.world), {})
+            for deeper in sorted((t for t in opened if self.depth[t] > self.depth[task]), key=self.depth.get)[::-1]:
+                self._close(world, deeper, choice.observation, ended=True)
+            if task in opened:
+                self._close(world, task, choice.observation, ended=False)
+            opened[task] = [choice.observation, int(action), world.elapsed_steps, 0.0]
+
+    def stepped(self, step: Step, world: Any) -> None:
+        """One step of ``world``'s episode: the root's reward, and at the episode's end every transition closed."""
+        opened = self.open.get(id(world), {})
+        if self.hierarchy.root in opened:
+            opened[self.hierarchy.root][3] += step.reward
+        if step.episode.over:
+            for task in sorted(opened, key=self.depth.get)[::-1]:
+                self._close(world, task, step.next_observation, ended=True, terminated=step.terminated)
+            self.open.pop(id(world), None)
+
+    def _close(self, world: Any, task: str, observation: Any, ended: bool, terminated: bool = False) -> None:
+        start_observation, action, start, reward = self.open[id(world)].pop(task)
+        learner, node, agent = self.learner, self.hierarchy.node(task), self.learner.agents[task]
+        if task != self.hierarchy.root:
+            terminated = bool(self.termination[task](world))
+            reward = float(terminated)
+        truncated = ended and not terminated
+        duration = max(world.elapsed_steps - start, 1)
+        primitive = action >= len(node.subtasks)
+        info = {"duration": duration, "discount": node.template_gamma}
+        discount = learner._discount(node, primitive, info, learner.config["children_discount"])
+        mask = None if terminated or truncated else self.mask[task](world)
+        agent.observe(
+            start_observation, action, reward, observation, terminated, discount, duration, truncated, mask
+        )  # fmt: skip
+        if ended:
+            agent.end_episode(terminated)
 
 
 class HierarchicalLearner(Learner):
@@ -151,6 +219,8 @@ class HierarchicalLearner(Learner):
         super().__init__(task, config, seed)
         if self.config["promote_on"] not in PROMOTE_ON:
             raise ValueError(f"unknown promote_on {self.config['promote_on']!r}; valid: {', '.join(PROMOTE_ON)}")
+        if (where := self.config["refine_in"]) not in REFINE_IN:
+            raise ValueError(f"unknown refine_in {where!r}; valid: {', '.join(REFINE_IN)}")
         if (children := self.config["children_discount"]) not in CHILDREN_DISCOUNTS:
             raise ValueError(f"unknown children_discount {children!r}; valid: {', '.join(CHILDREN_DISCOUNTS)}")
         for pattern, values in self.config["nodes"].items():
@@ -180,6 +250,7 @@ class HierarchicalLearner(Learner):
                 self.call_states[node.task] = CallStates(self.node_config(node)["call_states"])
         self._starts_rng = np.random.default_rng([seed, 1])  # which episodes start from a call state, and which
         self._calls_now: dict[int, list[tuple[str, dict]]] = {}  # a world's calls in its running episode
+        self._envs_used = False  # whether the composed agent's training envs have played (refine_in = "composed")
 
     def node_config(self, node: Node) -> dict[str, Any]:
         """The settings for learning ``node``: the config file's, then the world's for the node (the paper's
@@ -222,10 +293,56 @@ class HierarchicalLearner(Learner):
                 self._learn_node(index, level, node, budget, callback)
         refining = self.config["refine"] and len(self.learned) == len(self.order)
         while refining and self.env_steps < budget and not self.solved:
+            if self.config["refine_in"] == "composed":
+                self._refine_composed(budget, callback)
+                continue
             index = self.refining
             self.refining = (index + 1) % len(self.order)
             self._learn_node(index, *self.order[index], budget, callback, refine=True)
         return self
+
+    def _refine_composed(self, budget: int, callback: Callback | None) -> None:
+        """The composed agent's episodes on the task's env, ``n_envs`` at once, until the next evaluation: every
+        level explores and learns from the transitions of its own choices (:class:`ComposedTransitions`), so each
+        learns in the states in which its parent really calls it, and each parent with the children it calls."""
+        root = self.hierarchy.node(self.hierarchy.root)
+        envs = self._node_envs(1, root, "composed", self.config["n_envs"])
+        transitions = ComposedTransitions(self)
+        policies = {
+            task: self._level_policy(task, None, agent.rng, on_choices=transitions.chose)
+            for task, agent in self.agents.items()
+        }
+        fresh, due = self.agents[root.task].episodes == 0 and not self._envs_used, False
+        self._envs_used = True
+
+        def starts() -> Iterator[int | None]:
+            for started in itertools.count():
+                if due or self.env_steps >= budget:
+                    return
+                first = fresh and started < len(envs)
+                yield self._level_seed(len(self.order)) + TRAIN_SEED_STRIDE * started if first else None
+
+        def observe(step: Step) -> None:
+            transitions.stepped(step, envs[step.episode.env].unwrapped)
+            self.env_steps += 1
+
+        def composed(episode: Episode, env: gym.Env) -> OptionPolicy:
+            return OptionPolicy(compose(self.task, policies, env), env)
+
+        for _ in rollout(envs, composed, starts(), on_step=observe):
+            self.episodes += 1
+            due = due or self.env_steps >= self._next_eval
+        self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
+        score = self._composed_score()
+        self._record(
+            {
+                "env_steps": self.env_steps, "episodes": self.episodes, "level": 1, "task": root.task,
+                "success": score.success_rate, "mean_return": score.mean_return,
+                "train_success": self.agents[root.task].training_success,
+                "composed_success": score.success_rate, "composed_return": score.mean_return,
+            },
+            callback,
+        )  # fmt: skip
 
     @property
     def solved(self) -> bool:
@@ -331,6 +448,8 @@ class HierarchicalLearner(Learner):
         """``count`` copies of the node's SMDP; bottom-up (or for a ``COMPOSED`` purpose), the templates give way
         to the options learned below."""
         envs = self._envs.setdefault(f"{purpose}/{node.task}", [])
+        while purpose == "composed" and len(envs) < count:  # the task's own env, for the composed agent
+            envs.append(self._make_env(node.task))
         while len(envs) < count:
             env = OptionTemplateWrapper(self._make_env(node.task), self.task, level)
             if not self.top_down or purpose.endswith(COMPOSED):  # fixed controllers (stacking's motions) stay
@@ -365,13 +484,14 @@ class HierarchicalLearner(Learner):
         return gym.make(self.world.env_id(task), **self.config["env"])
 
     def _level_policy(
-        self, task: str, epsilon: float | None = 0.0, rng: np.random.Generator | None = None, world: Any = None
-    ) -> LevelPolicy:
+        self, task: str, epsilon: float | None = 0.0, rng: np.random.Generator | None = None, world: Any = None,
+        on_choices: Callable[[Sequence[Choice], list[int]], None] | None = None,
+    ) -> LevelPolicy:  # fmt: skip
         """A learned node's policy over its actions (templates, then primitives): greedy, or with ``epsilon``
         that often a random allowed action drawn from ``rng``."""
         agent, node = self.agents[task], self.hierarchy.node(task)
         templates = [self.world.template(subtask) for subtask in node.subtasks]
-        return LevelPolicy(agent, templates, self._masked, epsilon, rng, world)
+        return LevelPolicy(agent, templates, self._masked, epsilon, rng, world, on_choices)
 
     def _evaluate(self, level: int, node: Node, callback: Callback | None, suffix: str = "") -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent.
