@@ -197,3 +197,33 @@ def test_a_run_with_call_starts_resumes_exactly(tmp_path):
     first = make_learner("ours", "craft/make-stick", config, seed=2).learn(2_000)
     first.save(tmp_path / "checkpoint")
     assert LEARNERS["ours"].load(tmp_path / "checkpoint").learn(4_000).curve == whole.curve
+
+
+def test_refining_in_the_composed_agent_gives_each_level_the_transitions_of_its_own_choices(monkeypatch):
+    config = {**FAST, "level_steps": 600, "promote_at": 1.01, "refine": False, "refine_in": "composed",
+              "children_discount": "duration"}  # fmt: skip
+    learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(3_000)
+    assert learner.learned == ["make-stick", "get-wood"]  # each level learned; from here on, they refine
+    learner.config["refine"] = True
+    seen = {task: [] for task in learner.agents}
+    for task, agent in learner.agents.items():
+        monkeypatch.setattr(agent, "observe", lambda *args, task=task, observe=agent.observe: (
+            seen[task].append(args), observe(*args)))  # fmt: skip
+    start, episodes = learner.env_steps, learner.episodes
+    learner.learn(start + 1_500)
+    assert learner.curve[-1]["task"] == "make-stick" and learner.curve[-1]["composed_success"] is not None
+    top, wood = seen["make-stick"], seen["get-wood"]
+    (_, node), _ = learner.order
+    calls = node.subtasks.index("get-wood")
+    # Every step of the composed agent's episodes lies in one of the top level's transitions; each of its calls
+    # of get wood lasted as long as get wood's own transitions in it, and is discounted over that duration.
+    assert sum(t[6] for t in top) == learner.env_steps - start and learner.episodes > episodes
+    assert sum(t[6] for t in top if t[1] == calls) == sum(t[6] for t in wood) > 0
+    gamma = learner.config["primitive_gamma"]
+    for _, action, _, _, _, discount, duration, _, _ in top:
+        assert discount == pytest.approx(node.gamma**duration if action == calls else gamma)
+    # Get wood learned from its own choices: primitives, rewarded by its own task's goal (wood gained).
+    assert all(t[6] == 1 and t[5] == gamma and t[2] == float(t[4]) for t in wood)
+    assert any(t[4] for t in wood)
+    with pytest.raises(ValueError, match="unknown refine_in 'both'; valid: levels, composed"):
+        make_learner("ours", "craft/make-stick", {"refine_in": "both"})
