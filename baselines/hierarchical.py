@@ -58,6 +58,9 @@ CHILDREN_DISCOUNTS = ("exact", "duration", "template")
 REFINE_IN = ("levels", "composed")
 # The purpose suffix of a node's SMDPs whose templates gave way to the learned children (refine_with_children).
 COMPOSED = "-composed"
+# Settings added since checkpoints were first written, at the values that learn as before they were: an older
+# checkpoint loads with them.
+SETTINGS_SINCE = {"call_starts": 0.0, "call_states": 1, "refine_in": "levels"}
 # Between the first training worlds' seeds of one level's parallel envs: keeps them apart from other levels' seeds.
 TRAIN_SEED_STRIDE = 1_000_000
 
@@ -570,7 +573,8 @@ class HierarchicalLearner(Learner):
         super().load_state_dict(state)
         self.learned, self.refining = state["learned"], state["refining"]
         if "call_states" not in state:  # a checkpoint from before call_starts: it goes on as it learned
-            self.call_states, self.config = {}, {"call_starts": 0.0, "call_states": 1, **self.config}
+            self.call_states = {}
+        self.config = {**SETTINGS_SINCE, **self.config}
         for task, calls in state.get("call_states", {}).items():
             self.call_states[task].load_state_dict(calls)
         if "starts_rng" in state:
