@@ -41,7 +41,7 @@ from ot_bench.sweep import Cell, run_cell
 
 # The comparisons and the paper's figures: leaderboard/reproduce.toml (what `ot-bench reproduce` runs).
 SUITES = {name: suite for name, suite in reproduce.suites().items() if name in ("craft", "stacking", "football")}
-SEED_FIGURES = {(f["task"], f["method"]): f"{f['seed']} ({f['table']})" for f in reproduce.figures()}
+PAPER_FIGURES = {(f["task"], f["method"]): f"{f['paper']} ({f['table']})" for f in reproduce.figures()}
 
 
 def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path, configs: dict[str, Path]) -> Path:
@@ -149,7 +149,7 @@ def main() -> None:
             f"{_mean([r['final_success'] for r in results]):>15} {_mean([r['final_return'] for r in results]):>15} "
             f"{statistics.fmean(r['wall_clock_s'] for r in results):>7.0f} "
             f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {results[0]['last_level']:<22} "
-            f"{SEED_FIGURES.get((f'{args.world}/{task}', learner), '')}"
+            f"{PAPER_FIGURES.get((f'{args.world}/{task}', learner), '')}"
         )
     if not args.report:
         print(f"wall clock for the whole comparison: {elapsed:.0f} s with {args.jobs} jobs")

@@ -18,7 +18,7 @@ def test_every_suite_runs_learners_that_apply_to_its_world(tmp_path):
         assert suite.cut and "  " not in suite.cut
 
 
-def test_every_seed_figure_names_a_task_and_a_measure():
+def test_every_paper_figure_names_a_task_and_a_measure():
     suites = reproduce.suites()
     for figure in reproduce.figures():
         world, _ = resolve(figure["task"])
