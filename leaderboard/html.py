@@ -422,7 +422,7 @@ def _save(axes: Any, figure: Figure, file: Any) -> None:
 
 def plot_levels(found: Sequence[dict[str, Any]], task: str, path: str | Path) -> None:
     """One panel per node of ``task``'s hierarchy: each hierarchical learner's success over its last 100
-    training episodes at that node (the seed's "average reward"), along the episodes of the whole run, IQM over
+    training episodes at that node (the paper's "average reward"), along the episodes of the whole run, IQM over
     seeds with a 95% bootstrap band; written to ``path`` as a PNG."""
     world, name = resolve(task)
     nodes = [(number, node.task) for number, level in enumerate(world.hierarchy(name).levels, 1) for node in level]
