@@ -336,6 +336,8 @@ def random_agent(env: gym.Env, seed: int = 0) -> Callable[[Any], Any]:
 def scripted_expert(env: gym.Env, task: str) -> Any:
     """The task's scripted expert (the ceiling): it plays the raw env with primitive actions."""
     world, _ = resolve(task)
+    if world.expert is None:
+        raise ValueError(f"the {world.name} world has no scripted expert (World.expert)")
     return world.expert(env)
 
 

@@ -244,9 +244,13 @@ def _task_record(world: World, task: str) -> dict:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     world, task = resolve(args.task)
-    modes = load_env_creator(gym.spec(world.env_id(task)).entry_point).metadata.get("render_modes", [])
+    entry_point = gym.spec(world.env_id(task)).entry_point  # "module:Class", or the class itself
+    creator = entry_point if callable(entry_point) else load_env_creator(entry_point)
+    modes = getattr(creator, "metadata", {}).get("render_modes", [])
     render_mode = "rgb_array" if args.gif else ("ansi" if "ansi" in modes else None)
-    env = make(args.task, level=args.level, render_mode=render_mode)
+    if world.expert is None:
+        raise ValueError(f"the {world.name} world has no scripted expert (World.expert): ot-bench demo plays one")
+    env = make(args.task, level=args.level, **({"render_mode": render_mode} if render_mode else {}))
     expert = world.expert(env)
     names = getattr(env, "action_names", None) or getattr(env.unwrapped, "action_names", None)
     where = f" at level {args.level} ({env.node.task})" if args.level else ""
@@ -255,12 +259,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
     frames: list = []
 
     def first_frame(episode: Episode) -> None:
-        frames.append(env.render())
+        frames.append(env.render() if render_mode else None)
         if render_mode == "ansi":
             say(frames[0])
 
     def show(step: Step) -> None:
-        frames.append(env.render())
+        frames.append(env.render() if render_mode else None)
         decisions, info, reward = step.episode.decisions, step.info, step.reward
         if names is not None:
             duration = f" ({info['duration']} steps)" if info.get("duration", 1) != 1 else ""
