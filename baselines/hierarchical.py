@@ -253,7 +253,6 @@ class HierarchicalLearner(Learner):
                 self.call_states[node.task] = CallStates(self.node_config(node)["call_states"])
         self._starts_rng = np.random.default_rng([seed, 1])  # which episodes start from a call state, and which
         self._calls_now: dict[int, list[tuple[str, dict]]] = {}  # a world's calls in its running episode
-        self._envs_used = False  # whether the composed agent's training envs have played (refine_in = "composed")
 
     def node_config(self, node: Node) -> dict[str, Any]:
         """The settings for learning ``node``: the config file's, then the world's for the node (the paper's
@@ -309,14 +308,14 @@ class HierarchicalLearner(Learner):
         level explores and learns from the transitions of its own choices (:class:`ComposedTransitions`), so each
         learns in the states in which its parent really calls it, and each parent with the children it calls."""
         root = self.hierarchy.node(self.hierarchy.root)
+        fresh = f"composed/{root.task}" not in self._envs  # its envs' first episodes seeded (later: their generators)
         envs = self._node_envs(1, root, "composed", self.config["n_envs"])
         transitions = ComposedTransitions(self)
         policies = {
             task: self._level_policy(task, None, agent.rng, on_choices=transitions.chose)
             for task, agent in self.agents.items()
         }
-        fresh, due = self.agents[root.task].episodes == 0 and not self._envs_used, False
-        self._envs_used = True
+        due = False
 
         def starts() -> Iterator[int | None]:
             for started in itertools.count():

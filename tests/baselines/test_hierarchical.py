@@ -227,3 +227,18 @@ def test_refining_in_the_composed_agent_gives_each_level_the_transitions_of_its_
     assert any(t[4] for t in wood)
     with pytest.raises(ValueError, match="unknown refine_in 'both'; valid: levels, composed"):
         make_learner("ours", "craft/make-stick", {"refine_in": "both"})
+
+
+def test_refining_in_the_composed_agent_is_deterministic_and_resumes_exactly(tmp_path):
+    config = {**FAST, "level_steps": 600, "promote_at": 1.01, "refine_in": "composed"}
+
+    def checkpoint_once_refining(learner, point):  # at an evaluation of the composed refinement
+        if point["env_steps"] > 2_500 and not (tmp_path / "checkpoint").exists():
+            learner.save(tmp_path / "checkpoint")
+
+    whole = make_learner("ours", "craft/make-stick", config, seed=3).learn(5_000, checkpoint_once_refining)
+    again = make_learner("ours", "craft/make-stick", config, seed=3).learn(5_000)
+    assert whole.curve == again.curve and whole.curve[-1]["composed_success"] is not None
+    resumed = LEARNERS["ours"].load(tmp_path / "checkpoint")
+    assert len(resumed.curve) < len(whole.curve)
+    assert resumed.learn(5_000).curve == whole.curve
