@@ -100,10 +100,12 @@ def test_the_cli_works_from_the_installed_wheel(installed, tmp_path):
     shipped = {path.stem for path in (ROOT / "leaderboard" / "entries" / "craft" / "get-gold").glob("*.json")}
     assert shipped and all(method in board.stdout for method in shipped), board.stdout
 
-    with zipfile.ZipFile(installed.wheel) as wheel:  # the learners' entry points travel in the wheel's metadata
+    with zipfile.ZipFile(installed.wheel) as wheel:  # the entry points travel in the wheel's metadata
         (points,) = [name for name in wheel.namelist() if name.endswith(".dist-info/entry_points.txt")]
         offered = configparser.ConfigParser()
         offered.read_string(wheel.read(points).decode())
+    worlds = dict(offered["ot_bench.worlds"])  # and the worlds', found the same way
+    assert worlds == {name: f"ot_bench.envs.{name}:WORLD" for name in ("craft", "football", "stacking")}, worlds
     learners = dict(offered["ot_bench.learners"])
     assert set(learners) == {"ours", "ovi", "flat-dqn", "hac", "her"}
     assert learners["hac"] == "ot_bench.baselines.hac:HAC", learners

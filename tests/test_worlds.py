@@ -230,6 +230,7 @@ def test_a_hierarchy_from_data():
 # -- plugins: found by entry points, every command ----------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_an_installed_world_appears_in_every_command(tmp_path):
     site = plugin_folder(tmp_path, {"corridor": "corridor_world:WORLD"}, {"corridor_world.py": CORRIDOR})
     here = tmp_path / "work"

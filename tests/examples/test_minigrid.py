@@ -133,6 +133,7 @@ def test_bad_input_is_refused_naming_what_is_allowed(example):
         example.WORLD.env_id("doorkey-9x9")
 
 
+@pytest.mark.slow
 def test_the_installed_example_is_listed_and_trains_through_the_command_line(tmp_path):
     """``pip install --target`` of the example, as a user would, then ``ot-bench list`` and ``ot-bench train``."""
     site = tmp_path / "site"
@@ -150,12 +151,12 @@ def test_the_installed_example_is_listed_and_trains_through_the_command_line(tmp
     assert listed.returncode == 0 and listed.stderr == "", listed.stderr[-3000:]
     assert "minigrid/doorkey-8x8" in listed.stdout and "minigrid/doorkey-16x16" in listed.stdout
     assert "craft/get-gold" in listed.stdout  # the shipped worlds beside it
-    trained = console("train", "minigrid/doorkey-8x8", "--learner", "ours", "--budget", "2500", "--out", "run")
+    trained = console("train", "minigrid/doorkey-8x8", "--learner", "ours", "--budget", "4000", "--out", "run")
     assert trained.returncode == 0, trained.stderr[-3000:]
     run = tmp_path / "run"
     config = json.loads((run / "config.json").read_text())
     assert config["task"] == "minigrid/doorkey-8x8" and config["hyperparameters"]["n_envs"] == 8  # the world's file
     assert len((run / "curve.csv").read_text().splitlines()) >= 2
     metrics = json.loads((run / "metrics.json").read_text())
-    assert metrics["env_steps"] >= 2500 and metrics["levels"] == 6
+    assert metrics["env_steps"] >= 4000 and metrics["levels"] == 6
     assert "ours on minigrid/doorkey-8x8, seed 0" in trained.stdout
