@@ -9,8 +9,8 @@
   its own state setter (:meth:`grant`): ``None`` is a step of doing nothing
   (MiniGrid's unused ``done`` action), ``"at-key"`` puts the agent in front of the
   key, ``"key"`` puts the key in its hand, ``"at-door"`` puts the agent in front of
-  the door, ``"open-door"`` unlocks and opens the door, ``"anywhere"`` puts the agent
-  on a random free cell (MiniGrid's ``place_agent``);
+  the door, ``"open-door"`` unlocks and opens the door, ``"past-door"`` puts the agent
+  on a random free cell of the goal's room (MiniGrid's ``place_agent``);
 * ``snapshot()`` and ``reset(options={"state": snapshot})``: an episode that starts
   where another one was (ot-bench's ``call_starts``);
 * ``info["is_success"]``: the task's success (the whole task: MiniGrid's, the
@@ -25,7 +25,8 @@ MiniGrid env).  Actions are
 MiniGrid's seven.  The whole task keeps MiniGrid's reward (``1 - 0.9 *
 steps / max_steps`` on reaching the goal) and step limit (``10 * size ** 2``); a
 subtask's episode starts where its precondition holds (the state setter: in front of
-the key; the key in hand; the key in hand before the door; the door open, anywhere),
+the key; the key in hand; the key in hand before the door; the door open, the agent
+in the goal's room),
 is rewarded 1 when it terminates and is truncated at its template's timeout.
 """
 
@@ -46,15 +47,15 @@ from ot_bench.validation import check_render_mode, discrete_action
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 LEFT, RIGHT, FORWARD, PICKUP, DROP, TOGGLE, DONE = range(7)
 SUBTASKS = ("go-to-key", "pick-up-key", "go-to-door", "open-door", "go-to-goal")
-GRANTS = ("at-key", "key", "at-door", "open-door", "anywhere")
+GRANTS = ("at-key", "key", "at-door", "open-door", "past-door")
 # What a subtask's episode starts from: the grants that make its precondition hold (the key ahead; the key in hand,
-# the agent where MiniGrid put it; the key in hand before the door; the door open, the agent on any free cell).
+# the agent where MiniGrid put it; the key in hand before the door; the door open, the agent past it).
 SET_UP = {
     "go-to-key": (),
     "pick-up-key": ("at-key",),
     "go-to-door": ("key",),
     "open-door": ("key", "at-door"),
-    "go-to-goal": ("key", "open-door", "anywhere"),
+    "go-to-goal": ("key", "open-door", "past-door"),
 }
 # When a subtask is done (the method of DoorKeyTask that says so).
 DONE_WHEN = {
@@ -198,8 +199,8 @@ class DoorKeyTask(gym.Env):
         elif outcome == "open-door":
             door = world.grid.get(*self.door_pos)
             door.is_locked, door.is_open = False, True
-        elif outcome == "anywhere":
-            world.place_agent()  # MiniGrid's own: a free cell of the grid, facing a random way
+        elif outcome == "past-door":  # MiniGrid's own placement: a free cell right of the wall, facing a random way
+            world.place_agent(top=(self.door_pos[0] + 1, 0), size=(self.size - self.door_pos[0] - 1, self.size))
         elif outcome == "at-door":
             world.agent_pos, world.agent_dir = (self.door_pos[0] - 1, self.door_pos[1]), 0
         elif outcome == "at-key":
