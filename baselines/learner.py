@@ -42,10 +42,10 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
         table = load_toml(file) if file.exists() else _world_config(world, family)
         if table is None:
             known = set.intersection(*(_configured(f) for f in families))
-            raise ValueError(
-                f"learner {learner!r} does not apply to the {world} world; it learns in: {', '.join(sorted(known))} "
-                f"(a world ships its own defaults for the learner as learner_configs={{{family!r}: ...}})"
-            )
+            own = any(CONFIGS.glob(f"*/{world}.toml"))  # one of ot-bench's worlds, or another package's
+            hint = "" if own else f" (a world ships its own defaults for it as learner_configs={{{family!r}: ...}})"
+            where = ", ".join(sorted(known))
+            raise ValueError(f"learner {learner!r} does not apply to the {world} world; it learns in: {where}{hint}")
         config.update(table)
     return config
 

@@ -205,7 +205,7 @@ def test_a_world_ships_its_learners_defaults_and_a_world_without_them_is_told_ho
     assert config["eval_every"] == 500 and config["env"] == {}
     assert default_config(("hierarchical",), "craft", "ours")["env"] == {"coarse": True}  # the learner's own file
     with pytest.raises(ValueError, match=r"learner 'flat-dqn' does not apply to the corridor world; it learns in: "
-                       r"craft, football, stacking \(a world ships its own defaults for the learner as "
+                       r"craft, football, stacking \(a world ships its own defaults for it as "
                        r"learner_configs=\{'flat': \.\.\.\}\)"):  # fmt: skip
         default_config(("flat",), "corridor", "flat-dqn")
 
