@@ -32,7 +32,8 @@ episode in progress).
   30 x 2,560 steps, so a peer is evaluated at every
   5,000 steps only while at least half of its last 20 training episodes succeeded
   (its training episodes play the policy it would be evaluated with, DQN's once its
-  exploration has decayed: below half, 0.9 is out of reach), and once at the end.
+  exploration has decayed: below half, 0.9 is out of reach), and so at the end
+  too (a run that ends below it reports its training episodes' success instead).
 """
 
 from __future__ import annotations
@@ -192,13 +193,14 @@ def peer(args: argparse.Namespace) -> None:
 
     started = time.perf_counter()
     model.learn(total_timesteps=args.peer_budget, callback=Protocol())
-    if state["reached"] is None:
-        point(model.num_timesteps)  # the final policy
+    train_success = sum(recent) / max(len(recent), 1)
+    if state["reached"] is None and train_success >= GATE:
+        point(model.num_timesteps)  # the final policy, where it may be near the threshold
     result = {
         "method": args.peer, "task": args.task, "seed": args.seed, "budget": args.peer_budget,
         "env_steps": int(model.num_timesteps), "episodes": state["episodes"], "steps_to_threshold": state["reached"],
-        "final_success": curve[-1]["success"], "wall_clock_s": round(time.perf_counter() - started, 1),
-        "curve": curve,
+        "final_success": curve[-1]["success"] if curve else None, "final_train_success": train_success,
+        "wall_clock_s": round(time.perf_counter() - started, 1), "curve": curve,
     }  # fmt: skip
     (folder / "result.json").write_text(json.dumps(result, indent=1))
 
@@ -231,7 +233,10 @@ def summary(folder: Path, method: str) -> str:
         return "not finished"
     reached = found["steps_to_threshold"]
     where = f"0.9 at {reached:,} steps" if reached is not None else f"not reached in {found['env_steps']:,} steps"
-    return f"{where}, final success {found['final_success']}"
+    final = found["final_success"]
+    if final is None:  # a peer that ended below the gate: its last training episodes
+        return f"{where}, last {GATE_EPISODES} training episodes' success {found['final_train_success']:.2f}"
+    return f"{where}, final success {final:.2f}"
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:
