@@ -42,8 +42,6 @@ from minigrid.core.grid import Grid
 from minigrid.core.world_object import Door, Goal, Key, WorldObj
 from minigrid.envs import DoorKeyEnv
 
-from ot_bench.validation import check_render_mode, discrete_action
-
 ACTION_NAMES = ("left", "right", "forward", "pickup", "drop", "toggle", "done")
 LEFT, RIGHT, FORWARD, PICKUP, DROP, TOGGLE, DONE = range(7)
 SUBTASKS = ("go-to-key", "pick-up-key", "go-to-door", "open-door", "go-to-goal")
@@ -120,7 +118,9 @@ class DoorKeyTask(gym.Env):
     ) -> None:
         if subtask is not None and subtask not in SUBTASKS:
             raise ValueError(f"unknown DoorKey subtask {subtask!r}; valid subtasks: {', '.join(SUBTASKS)}")
-        check_render_mode(render_mode, self.metadata)
+        modes = self.metadata["render_modes"]
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; use one of {modes}")
         self.minigrid = DoorKeyEnv(size=size, max_steps=max_steps, render_mode="rgb_array" if render_mode else None)
         self.size, self.subtask, self.render_mode = size, subtask, render_mode
         self.task_name = task_name(size, subtask)
@@ -151,7 +151,10 @@ class DoorKeyTask(gym.Env):
         return observe(observation), {"is_success": False}
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict]:
-        action = discrete_action(action, self.action_space, ACTION_NAMES)
+        if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)) or not 0 <= action < 7:
+            legend = ", ".join(f"{i}={name}" for i, name in enumerate(ACTION_NAMES))
+            raise ValueError(f"action {action!r} is outside the action space Discrete(7) ({legend})")
+        action = int(action)
         if self._over:
             raise RuntimeError("the episode has ended: call reset() before step()")
         observation, reward, terminated, truncated, _ = self.minigrid.step(action)

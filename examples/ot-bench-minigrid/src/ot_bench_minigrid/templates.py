@@ -27,13 +27,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import tomllib
+
 from ot_bench import ClosedLoopTemplate, Hierarchy
-from ot_bench.data import load_toml
 
 from .env import DIRECTIONS, FORWARD, LEFT, PICKUP, RIGHT, SUBTASKS, TOGGLE, DoorKeyTask, task_name
 
 DATA_FILE = Path(__file__).with_name("doorkey.toml")
-DATA: dict[str, Any] = load_toml(DATA_FILE)
+DATA: dict[str, Any] = tomllib.loads(DATA_FILE.read_text())
 SIZES: tuple[int, ...] = tuple(DATA["world"]["sizes"])
 
 
