@@ -21,13 +21,12 @@ The observation is MiniGrid's own: its egocentric 7x7 view, one-hot per cell
 (object, colour, state) as MiniGrid's ``OneHotPartialObsWrapper`` encodes it, flattened
 (980 values), then the agent's direction, one-hot (4): a ``uint8`` vector of 984
 (:class:`FlatOneHotObservation` over ``OneHotPartialObsWrapper`` gives the same for any
-MiniGrid env).  Actions are
-MiniGrid's seven.  The whole task keeps MiniGrid's reward (``1 - 0.9 *
-steps / max_steps`` on reaching the goal) and step limit (``10 * size ** 2``); a
-subtask's episode starts where its precondition holds (the state setter: in front of
-the key; the key in hand; the key in hand before the door; the door open, the agent
-in the goal's room),
-is rewarded 1 when it terminates and is truncated at its template's timeout.
+MiniGrid env).  Actions are MiniGrid's seven.  The whole task keeps MiniGrid's
+reward (``1 - 0.9 * steps / max_steps`` on reaching the goal) and step limit
+(``10 * size ** 2``); a subtask's episode starts where its precondition holds (the
+state setter: in front of the key; the key in hand; the key in hand before the door;
+the door open, the agent in the goal's room), is rewarded 1 when it terminates and is
+truncated at its template's timeout.
 """
 
 from __future__ import annotations
