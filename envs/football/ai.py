@@ -18,6 +18,7 @@ how far and how many players press, and the noise of passes and shots.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,7 +37,10 @@ from .engine import (
     SHOT,
     SPRINT,
     FootballGame,
+    FootballGames,
+    NoiseStreams,
     Role,
+    rule_arrays,
 )
 
 _AI = RULES["ai"]
@@ -46,12 +50,27 @@ _RUNNERS = [Role[name] for name in _AI["runners"]]  # in possession, these run i
 # Direction actions by octant of the angle (0, pi/4, ..., 7pi/4) in the team frame: right, bottom_right, ...
 _OCTANT_ACTION = np.array([5, 6, 7, 8, 1, 2, 3, 4])
 _ARRIVED = 0.012  # a player this close to his target stops
+# The parameters as 0-d arrays (numpy combines them with arrays faster than Python numbers, to the same values).
+_A = rule_arrays(_AI)
+_0, _0F, _1F, _NOBODY = np.array(0), np.array(0.0), np.array(1.0), np.array(-1)
+_SHAPE_X = tuple(np.array(x) for x in _AI["shape_x"])
+_ARRIVED2, _SPRINT2, _LANE2 = (np.array(x**2) for x in (_ARRIVED, _AI["sprint_distance"], _AI["lane_width"]))
+_IDLE, _SPRINT, _RELEASE_SPRINT, _RELEASE_DIRECTION, _DRIBBLE = (
+    np.array(a) for a in (IDLE, SPRINT, RELEASE_SPRINT, RELEASE_DIRECTION, DRIBBLE)
+)
+_EPSILON = np.array(1e-9)
+_QUARTER, _EIGHT = np.array(np.pi / 4), np.array(8)
 _AIM = math.cos(math.pi / 8)  # a carrier passes once he faces his receiver this closely
+_BOX = RULES["pitch"]["penalty_box"]
 
 
 def direction_action(vectors: np.ndarray) -> np.ndarray:
-    """The direction actions (1..8) nearest to the team-frame ``vectors`` (n, 2)."""
-    octant = np.rint(np.arctan2(vectors[:, 1], vectors[:, 0]) / (np.pi / 4)).astype(np.int64) % 8
+    """The direction actions (1..8) nearest to the team-frame ``vectors`` (..., 2)."""
+    return _direction(vectors[..., 0], vectors[..., 1])
+
+
+def _direction(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    octant = np.rint(np.arctan2(y, x) / _QUARTER).astype(np.int64) % _EIGHT
     return _OCTANT_ACTION[octant]
 
 
@@ -87,163 +106,289 @@ class AIParameters:
         )
 
 
-class BuiltinAI:
-    """The game's own players for one team at one difficulty: :meth:`act` gives every team player's action."""
+class _Team:
+    """What the AI reads of one team of a :class:`FootballGames`, made once (a game's roles never change)."""
 
-    def __init__(self, difficulty: float | str, team: int, seed: int | None = None) -> None:
+    def __init__(self, games: FootballGames, team: int) -> None:
+        self.games = games
+        self.mine, self.theirs = games.team_slices[team], games.team_slices[1 - team]
+        self.sign = 1.0 if team == 0 else -1.0
+        self.sign_array = np.array(self.sign)
+        roles = games.roles[self.mine]
+        self.size, self.opponents = len(roles), self.theirs.stop - self.theirs.start
+        keepers = np.flatnonzero(roles == Role.GK)
+        self.keeper = int(keepers[0]) if len(keepers) else -1
+        self.markers = np.flatnonzero(np.isin(roles, _MARKERS))  # off the ball, they mark the nearest opponent
+        self.runners = np.flatnonzero(np.isin(roles, _RUNNERS))  # in possession, they run in behind
+        self.start_x, self.start_y = games.start_frame[self.mine, 0].copy(), games.start_frame[self.mine, 1].copy()
+        self.players = np.arange(self.mine.start, self.mine.stop)
+
+
+class BuiltinAI:
+    """The game's own players for one team at one difficulty: :meth:`act` gives every team player's action, in
+    every game of a :class:`FootballGames` at once (each game's decisions its own: its state, its random numbers)."""
+
+    def __init__(self, difficulty: float | str, team: int, seed: int | None = None, n_games: int = 1) -> None:
         level = DIFFICULTIES.get(difficulty, difficulty) if isinstance(difficulty, str) else difficulty
         if isinstance(level, str):
             raise ValueError(f"unknown difficulty {difficulty!r}; use one of {', '.join(DIFFICULTIES)} or a number")
         self.parameters = AIParameters.at(float(level))
         self.team = team
-        self.rng = np.random.default_rng(seed)
-        self._stagger = np.arange(MAX_TEAM)
-        self._masks_game: FootballGame | None = None
+        self.n_games = n_games
+        reaction = self.parameters.reaction_steps
+        # Reaction time: a player re-decides every few steps, staggered: at a step s, those with (s + i) % r != 0
+        # let their sticky actions run on.
+        self._waiting = (np.arange(reaction)[:, None] + np.arange(MAX_TEAM)[None]) % reaction != 0
+        self._side, self._other = np.array(team), np.array(1 - team)
+        p = self.parameters
+        limits = {"decision_noise": p.decision_noise, "shot_range": p.shot_range, "press_distance2": p.press_distance}
+        limits["press_distance2"] **= 2
+        self._limits = {key: np.array(value) for key, value in limits.items()}
+        self._team: _Team | None = None
+        self._noise: NoiseStreams | None = None  # made for the team's size at the first act
+        self._seeds: list[int | None] = [seed] * n_games
 
     def seed(self, seed: int | None) -> None:
-        self.rng = np.random.default_rng(seed)
+        """Seed a lone game's decisions (game 0's) from ``seed``."""
+        self.seed_games([0], [seed])
 
-    def _role_masks(self, game: FootballGame, mine: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The team's goalkeeper, markers and runners as masks (a game's roles never change: made once)."""
-        if self._masks_game is not game:
-            roles = game.roles[mine]
-            self._masks = (roles == Role.GK, np.isin(roles, _MARKERS), np.isin(roles, _RUNNERS))
-            self._masks_game = game
-        return self._masks
+    def seed_games(self, games: Iterable[int], seeds: Iterable[int | None]) -> None:
+        """Seed game ``games[k]``'s decisions from ``seeds[k]``."""
+        games, seeds = list(games), list(seeds)
+        for game, seed in zip(games, seeds, strict=True):
+            self._seeds[game] = seed
+        if self._noise is not None:
+            self._noise.seed(games, seeds)
 
-    def configure(self, game: FootballGame, players: np.ndarray) -> None:
+    def _layout(self, games: FootballGames) -> _Team:
+        if self._team is None or self._team.games is not games:
+            self._team = _Team(games, self.team)
+            if self._noise is None:
+                size = self._team.size
+                self._noise = NoiseStreams(
+                    self.n_games,
+                    lambda generator, steps: (generator.random((steps, size)), generator.integers(1, 9, (steps, size))),
+                )
+                self._noise.seed(range(self.n_games), self._seeds)
+        return self._team
+
+    def configure(self, game: FootballGame | FootballGames, players: np.ndarray) -> None:
         """Give the AI's kick noise to ``players`` (world indices), the ones it plays."""
         game.extra_pass_noise[players] = self.parameters.pass_noise
         game.extra_shot_noise[players] = self.parameters.shot_noise
 
-    def act(self, game: FootballGame) -> np.ndarray:
-        """One action per player of the team (in the team's order)."""
-        p = self.parameters
-        mine, theirs = game.team_slices[self.team], game.team_slices[1 - self.team]
-        sign = 1.0 if self.team == 0 else -1.0
-        own, other = game.position[mine] * sign, game.position[theirs] * sign
-        ball = game.ball[:2] * sign
-        ball_ahead = ball + game.ball_velocity[:2] * (sign * _AI["ball_lead_steps"])
-        owner_team = game.owner_team
-        keeper, markers, runners = self._role_masks(game, mine)
-        gaps = own[:, None, :] - other[None, :, :]
-        gaps2 = np.einsum("ijk,ijk->ij", gaps, gaps)  # squared distances, own players x opponents
-        to_ball2 = np.einsum("ij,ij->i", own - ball, own - ball)
-        to_ball2[keeper] = np.inf  # the keeper neither presses nor chases outside his box
+    def act(self, game: FootballGame | FootballGames) -> np.ndarray:
+        """One action per player of the team (in the team's order): ``(players,)`` for a :class:`FootballGame`,
+        ``(games, players)`` for a :class:`FootballGames`."""
+        if isinstance(game, FootballGame):
+            return self.act_all(game.games)[0]
+        return self.act_all(game)
+
+    def act_all(self, games: FootballGames) -> np.ndarray:
+        """``(games, players)``: every game's decisions for the team."""
+        if games.n_games != self.n_games:
+            raise ValueError(f"this AI plays {self.n_games} games, not {games.n_games}")
+        p, team = self.parameters, self._layout(games)
+        keeper = team.keeper
+        # Everything in the team's frame, x and y apart: (2, games, players).
+        own_x, own_y = np.multiply(games.position[:, team.mine].transpose(2, 0, 1), team.sign_array, order="C")
+        other_x, other_y = np.multiply(games.position[:, team.theirs].transpose(2, 0, 1), team.sign_array, order="C")
+        ball = np.multiply(games.ball[:, :2].T, team.sign_array, order="C")  # (2, games)
+        velocity = np.multiply(games.ball_velocity[:, :2].T, team.sign_array, order="C")
+        ahead = ball + velocity * _A["ball_lead_steps"]  # where a free ball will be
+        ball_x, ball_y = ball[0][:, None], ball[1][:, None]
+        owner_team = games.owner_team
 
         # Off the ball: the team shape, sliding with the ball and leaning forward with possession.
-        attacking = owner_team == self.team
-        target = game.start_frame[mine].copy()
-        lean = _AI["possession_lean"] * attacking
-        back, front = _AI["shape_x"]  # (np.minimum and np.maximum: np.clip's wrapper costs more than the sum)
-        target[:, 0] = np.minimum(np.maximum(target[:, 0] + _AI["line_shift"] * (ball[0] + lean), back), front)
-        target[:, 1] += _AI["shape_follow_y"] * (ball[1] - target[:, 1])
-        if attacking and len(other) >= 2:
+        attacking = owner_team == self._side
+        lean = (_A["possession_lean"] * attacking)[:, None]
+        back, front = _SHAPE_X  # (np.minimum and np.maximum: np.clip's wrapper costs more than the sum)
+        target_x = np.minimum(np.maximum(team.start_x + _A["line_shift"] * (ball_x + lean), back), front)
+        target_y = team.start_y + _A["shape_follow_y"] * (ball_y - team.start_y)
+        carrying = attacking.nonzero()[0]
+        if len(carrying) and team.opponents >= 2 and len(team.runners):
             # The forwards run in behind: up to the opponents' last line (staying onside), ahead of the ball.
-            line = max(float(np.sort(other[:, 0])[-2]), ball[0])
-            onside = line - _AI["onside_margin"]
-            target[runners, 0] = np.maximum(target[runners, 0], min(onside, ball[0] + _AI["run_ahead"]))
-        if owner_team == 1 - self.team:
-            marking = other[gaps2.argmin(axis=1)] - (_AI["goal_side"], 0.0)
-            weight = _AI["marking"]
-            target[markers] = (1 - weight) * target[markers] + weight * marking[markers]
-            order = to_ball2.argsort()[: p.pressers]
-            chasers = order[to_ball2[order] < p.press_distance**2]
-            target[chasers if len(chasers) else order[:1]] = ball - (_AI["presser_goal_side"], 0.0)  # someone steps up
-        elif owner_team < 0:
-            ahead2 = np.einsum("ij,ij->i", own - ball_ahead, own - ball_ahead)
-            ahead2[keeper] = np.inf
-            kicker = game.last_toucher - mine.start
-            if 0 <= kicker < len(ahead2) and game.last_touch_team == self.team:
-                ahead2[kicker] = np.inf  # not the passer after his own pass
-            target[ahead2.argmin()] = ball_ahead
-        line = _AI["keeper_line"] / max(math.hypot(ball[0] + 1.0, ball[1]), 1e-9)
-        width = _AI["keeper_width"]
-        guard = (-1.0 + (ball[0] + 1.0) * line, min(max(ball[1] * line, -width), width))
-        box_x, box_y = RULES["pitch"]["penalty_box"]
-        slow = math.hypot(game.ball_velocity[0], game.ball_velocity[1]) < RULES["kicks"]["fast_ball"]
-        loose = owner_team < 0 and slow and ball[0] < -box_x and abs(ball[1]) < box_y
-        target[keeper] = ball_ahead if loose else guard  # he comes for a loose ball in his box
-        velocity = game.ball_velocity[:2] * sign
-        if owner_team < 0 and not slow and velocity[0] < 0:  # a shot, or a hard ball towards his goal
-            if game.flight_steps < _AI["keeper_reaction_steps"]:
-                target[keeper] = own[keeper]  # not read yet: he stands (and can dive, his reach)
-            else:  # then he runs to where it crosses his line
-                ahead = (own[keeper][:, 0] - ball[0]) / velocity[0]
-                crossing = ball[1] + velocity[1] * np.maximum(ahead, 0.0)
-                target[keeper] = np.stack([own[keeper][:, 0], crossing], axis=1)
+            a = carrying
+            line = np.maximum(np.sort(other_x[a], axis=1)[:, -2], ball[0, a])
+            reach = np.minimum(line - _A["onside_margin"], ball[0, a] + _A["run_ahead"])
+            target_x[a[:, None], team.runners] = np.maximum(target_x[a[:, None], team.runners], reach[:, None])
+        defending = (owner_team == self._other).nonzero()[0]
+        if len(defending):
+            self._defend(defending, own_x, own_y, other_x, other_y, ball_x, ball_y, target_x, target_y)
+        free = owner_team == _NOBODY
+        loose = free.nonzero()[0]
+        if len(loose):  # the nearest to where the ball will be chases it
+            f = loose
+            ahead_x, ahead_y = own_x[f] - ahead[0, f, None], own_y[f] - ahead[1, f, None]
+            ahead2 = ahead_x * ahead_x + ahead_y * ahead_y
+            if keeper >= 0:
+                ahead2[:, keeper] = np.inf
+            kicker = games.last_toucher[f] - team.mine.start
+            passer = ((kicker >= 0) & (kicker < team.size) & (games.last_touch_team[f] == self.team)).nonzero()[0]
+            ahead2[passer, kicker[passer]] = np.inf  # not the passer after his own pass
+            chaser = ahead2.argmin(axis=1)
+            target_x[f, chaser], target_y[f, chaser] = ahead[0, f], ahead[1, f]
+        waiting = self._waiting[games.steps % p.reaction_steps, : team.size] if p.reaction_steps > 1 else None
+        if keeper >= 0 and (waiting is None or not waiting[:, keeper].all()):  # (a waiting keeper's target is idle)
+            self._keep_goal(games, keeper, own_x, own_y, ball, velocity, ahead, free, target_x, target_y)
 
-        offset = target - own
-        distance2 = np.einsum("ij,ij->i", offset, offset)
-        want = np.where(distance2 > _ARRIVED**2, direction_action(offset), 0)
-        actions = self._steer(game, mine, want, distance2 > _AI["sprint_distance"] ** 2)
-        if attacking:
-            index = game.owner - mine.start
-            actions[index] = self._carry(game, index, own, other, gaps2)
-        # Reaction time: a player re-decides every few steps, staggered; in between his sticky actions run on.
-        actions[(game.steps + self._stagger[: len(actions)]) % p.reaction_steps != 0] = IDLE
-        if p.decision_noise > 0:
-            noisy = self.rng.random(len(actions)) < p.decision_noise
-            actions[noisy] = self.rng.integers(1, 9, int(noisy.sum()))
+        offset_x, offset_y = target_x - own_x, target_y - own_y
+        distance2 = offset_x * offset_x + offset_y * offset_y
+        want = np.where(distance2 > _ARRIVED2, _direction(offset_x, offset_y), _0)
+        # Set the wanted direction first; once it is set, switch sprint on or off as wanted.
+        sprint, sprinting = distance2 > _SPRINT2, games.sprinting[:, team.mine]
+        toggle = np.where(sprint == sprinting, _IDLE, np.where(sprint, _SPRINT, _RELEASE_SPRINT))
+        actions = np.where(
+            games.direction[:, team.mine] != want, np.where(want == _0, _RELEASE_DIRECTION, want), toggle
+        )
+        if len(carrying):
+            index = games.owner[carrying] - team.mine.start
+            if waiting is not None:  # only a carrier who decides now
+                deciding = ~waiting[carrying, index]
+                carrying, index = carrying[deciding], index[deciding]
+            if len(carrying):
+                actions[carrying, index] = self._carry(games, team, carrying, index, own_x, own_y, other_x, other_y)
+        if waiting is not None:  # in between his decisions, a player's sticky actions run on
+            actions[waiting] = IDLE
+        if self.parameters.decision_noise > 0:
+            draws, moves = self._noise.at(games.steps)
+            noisy = draws < self._limits["decision_noise"]
+            actions[noisy] = moves[noisy]
         return actions
 
-    @staticmethod
-    def _open_lanes(me: np.ndarray, own: np.ndarray, other: np.ndarray) -> np.ndarray:
-        """Per teammate, whether no opponent stands within ``lane_width`` of the ball's path to him."""
-        if len(other) == 0:
-            return np.ones(len(own), dtype=bool)
-        path = own - me  # (mates, 2)
-        length2 = np.maximum(np.einsum("ij,ij->i", path, path), 1e-12)
-        relative = other - me  # (opponents, 2)
-        t = np.minimum(np.maximum((relative @ path.T) / length2, 0.0), 1.0)  # (opponents, mates)
-        miss = relative[:, None, :] - t[:, :, None] * path[None, :, :]
-        gap2 = np.einsum("ijk,ijk->ij", miss, miss)
-        return (gap2 > _AI["lane_width"] ** 2).all(axis=0)
+    def _defend(
+        self, d: np.ndarray, own_x: np.ndarray, own_y: np.ndarray, other_x: np.ndarray, other_y: np.ndarray,
+        ball_x: np.ndarray, ball_y: np.ndarray, target_x: np.ndarray, target_y: np.ndarray,
+    ) -> None:  # fmt: skip
+        """The opponents have the ball (in games ``d``): the markers lean towards the nearest attacker, and the
+        nearest players press the carrier."""
+        team, rows = self._team, d[:, None]
+        if len(team.markers):
+            gap_x = own_x[rows, team.markers][:, :, None] - other_x[d][:, None]
+            gap_y = own_y[rows, team.markers][:, :, None] - other_y[d][:, None]
+            nearest = (gap_x * gap_x + gap_y * gap_y).argmin(axis=2)
+            weight = _A["marking"]
+            mark_x = other_x[rows, nearest] - _A["goal_side"]
+            target_x[rows, team.markers] = (1 - weight) * target_x[rows, team.markers] + weight * mark_x
+            target_y[rows, team.markers] = (1 - weight) * target_y[rows, team.markers] + weight * other_y[rows, nearest]
+        to_x, to_y = own_x[d] - ball_x[d], own_y[d] - ball_y[d]
+        to_ball2 = to_x * to_x + to_y * to_y
+        if team.keeper >= 0:
+            to_ball2[:, team.keeper] = np.inf  # the keeper neither presses nor chases outside his box
+        order = to_ball2.argsort(axis=1)[:, : self.parameters.pressers]
+        chasing = to_ball2[np.arange(len(d))[:, None], order] < self._limits["press_distance2"]
+        chasing[:, 0] |= ~chasing.any(axis=1)  # someone steps up
+        games, column = chasing.nonzero()
+        pressers = order[games, column]
+        target_x[d[games], pressers] = ball_x[d[games], 0] - _A["presser_goal_side"]
+        target_y[d[games], pressers] = ball_y[d[games], 0]
 
     @staticmethod
-    def _steer(game: FootballGame, players: slice, want: np.ndarray, sprint: np.ndarray) -> np.ndarray:
-        """Set the wanted direction first; once it is set, switch sprint on or off as wanted."""
-        direction, sprinting = game.direction[players], game.sprinting[players]
-        toggle = np.where(sprint & ~sprinting, SPRINT, np.where(~sprint & sprinting, RELEASE_SPRINT, IDLE))
-        steer = np.where(want == 0, RELEASE_DIRECTION, want)
-        return np.where(direction != want, steer, toggle)
+    def _keep_goal(
+        games: FootballGames, keeper: int, own_x: np.ndarray, own_y: np.ndarray, ball: np.ndarray,
+        velocity: np.ndarray, ahead: np.ndarray, free: np.ndarray, target_x: np.ndarray, target_y: np.ndarray,
+    ) -> None:  # fmt: skip
+        """The goalkeeper guards the line between the ball and his goal, comes for a loose ball in his box and, once
+        he has read a shot, runs to where it crosses his line."""
+        ball_x, ball_y = ball
+        line = _A["keeper_line"] / np.maximum(np.hypot(ball_x + _1F, ball_y), _EPSILON)
+        width = _A["keeper_width"]
+        slow = np.hypot(velocity[0], velocity[1]) < RULES["kicks"]["fast_ball"]
+        loose = free & slow & (ball_x < -_BOX[0]) & (np.abs(ball_y) < _BOX[1])  # he comes for a loose ball in his box
+        keep_x = np.where(loose, ahead[0], -_1F + (ball_x + _1F) * line)
+        keep_y = np.where(loose, ahead[1], np.minimum(np.maximum(ball_y * line, -width), width))
+        shot = free & ~slow & (velocity[0] < _0F)  # a shot, or a hard ball towards his goal
+        if shot.any():
+            here_x, here_y = own_x[:, keeper], own_y[:, keeper]
+            unread = shot & (games.flight_steps < _A["keeper_reaction_steps"])
+            crossing = ball_y + velocity[1] * np.maximum((here_x - ball_x) / np.where(shot, velocity[0], -1.0), 0.0)
+            # not read yet: he stands (and can dive, his reach); then he runs to where it crosses his line
+            keep_x = np.where(shot, here_x, keep_x)
+            keep_y = np.where(unread, here_y, np.where(shot, crossing, keep_y))
+        target_x[:, keeper], target_y[:, keeper] = keep_x, keep_y
 
-    def _carry(self, game: FootballGame, index: int, own: np.ndarray, other: np.ndarray, gaps2: np.ndarray) -> int:
-        """The ball carrier's action (``index`` into the team): shoot, pass when pressed or (in his own half) a
-        teammate is clearly better placed, or dribble on."""
-        me = own[index]
-        player = game.team_slices[self.team].start + index
-        to_goal = math.hypot(1.0 - me[0], me[1])
-        if to_goal < self.parameters.shot_range and game.mode == NORMAL:
-            return SHOT
-        ahead = other - me
-        gaps = np.sqrt(gaps2[index])
-        pressed = bool(((gaps < _AI["pressure_distance"]) & (ahead[:, 0] > -0.01)).any())
-        cap = _AI["space_cap"]
-        if len(own) > 1:
-            space = np.sqrt(gaps2.min(axis=1)) if len(other) else np.full(len(own), cap)
-            value = np.minimum(space, cap) + _AI["advance_weight"] * (own[:, 0] - me[0])
-            value[index] = -np.inf
-            value[~self._open_lanes(me, own, other)] = -np.inf  # a pass an opponent would cut out
-            best = int(value.argmax())
-            own_space = min(float(gaps.min()) if len(gaps) else cap, cap)
-            better = value[best] > own_space + _AI["pass_margin"] and me[0] < 0  # build up; go direct upfield
-            if (np.isfinite(value[best]) and (pressed or better)) or game.mode != NORMAL:
-                offset = own[best] - me
-                distance = math.hypot(offset[0], offset[1])
-                facing = game.facing[player] * game.sign[player]
-                if offset @ facing < _AIM * distance:  # turn towards him first
-                    return int(direction_action(offset[None])[0])
-                short, long = RULES["kicks"]["short_pass_range"], _AI["long_pass_range"]
-                return SHORT_PASS if distance < short else LONG_PASS if distance < long else HIGH_PASS
-        near = int(gaps.argmin()) if len(gaps) else -1
-        heading = np.array([1.0 - me[0], -me[1]]) / max(to_goal, 1e-9)
-        if near >= 0 and gaps[near] < _AI["dodge_distance"] and ahead[near, 0] > 0:
-            heading[1] -= _AI["dodge"] * (np.sign(ahead[near, 1]) or 1.0)
-        wanted = int(direction_action(heading[None])[0])
-        if game.direction[player] != wanted:
-            return wanted
-        open_space = near < 0 or gaps[near] > _AI["open_space"]
-        if open_space != bool(game.sprinting[player]):
-            return SPRINT if open_space else RELEASE_SPRINT
-        return DRIBBLE if not open_space and not game.dribbling[player] else IDLE
+    def _carry(
+        self, games: FootballGames, team: _Team, rows: np.ndarray, index: np.ndarray, own_x: np.ndarray,
+        own_y: np.ndarray, other_x: np.ndarray, other_y: np.ndarray,
+    ) -> np.ndarray:  # fmt: skip
+        """The ball carriers' actions (``index`` into the team, in games ``rows``): shoot, pass when pressed or
+        (in his own half) a teammate is clearly better placed, or dribble on."""
+        carriers = np.arange(len(rows))
+        me_x, me_y = own_x[rows, index], own_y[rows, index]
+        player = team.players[index]
+        normal = games.mode[rows] == NORMAL
+        to_goal = np.hypot(_1F - me_x, me_y)
+        shoot = (to_goal < self._limits["shot_range"]) & normal
+        if shoot.all():
+            return np.full(len(rows), SHOT)
+        mates_x, mates_y, other_x, other_y = own_x[rows], own_y[rows], other_x[rows], other_y[rows]
+        gap_x, gap_y = mates_x[:, :, None] - other_x[:, None], mates_y[:, :, None] - other_y[:, None]
+        gaps2 = gap_x * gap_x + gap_y * gap_y  # squared distances: carriers x own players x opponents
+        ahead_x, ahead_y = other_x - me_x[:, None], other_y - me_y[:, None]  # (carriers, opponents)
+        gaps = np.sqrt(gaps2[carriers, index])
+        has_opponents = team.opponents > 0
+        cap = _A["space_cap"]
+        actions = np.where(shoot, SHOT, IDLE)
+        decided = shoot
+        if team.size > 1:
+            space = np.sqrt(gaps2.min(axis=2)) if has_opponents else np.full(mates_x.shape, cap)
+            value = np.minimum(space, cap) + _A["advance_weight"] * (mates_x - me_x[:, None])
+            value[carriers, index] = -np.inf
+            own_space = np.minimum(gaps.min(axis=1), cap) if has_opponents else np.full(len(rows), cap)
+            pressed = ((gaps < _A["pressure_distance"]) & (ahead_x > -0.01)).any(axis=1)
+            # A pass is looked for when pressed, at a set piece, or in his own half where a teammate may be clearly
+            # better placed (build up; upfield he goes direct).
+            margin = own_space + _A["pass_margin"]
+            looking = ~shoot & (pressed | ~normal | ((me_x < 0) & (value.max(axis=1) > margin)))
+            if looking.any():
+                lanes = self._open_lanes(me_x, me_y, mates_x, mates_y, ahead_x, ahead_y, has_opponents)
+                value[~lanes] = -np.inf  # a pass an opponent would cut out
+                best = value.argmax(axis=1)
+                best_value = value[carriers, best]
+                better = (best_value > margin) & (me_x < 0)
+                passing = looking & ((np.isfinite(best_value) & (pressed | better)) | ~normal)
+                if passing.any():
+                    offset_x, offset_y = mates_x[carriers, best] - me_x, mates_y[carriers, best] - me_y
+                    distance = np.hypot(offset_x, offset_y)
+                    facing = games.facing[rows, player] * team.sign
+                    turn = offset_x * facing[:, 0] + offset_y * facing[:, 1] < _AIM * distance
+                    short, long = RULES["kicks"]["short_pass_range"], _A["long_pass_range"]
+                    kick = np.where(distance < short, SHORT_PASS, np.where(distance < long, LONG_PASS, HIGH_PASS))
+                    # he turns towards the receiver first
+                    actions = np.where(passing, np.where(turn, _direction(offset_x, offset_y), kick), actions)
+                    decided = decided | passing
+        heading_x = (_1F - me_x) / np.maximum(to_goal, _EPSILON)
+        heading_y = -me_y / np.maximum(to_goal, _EPSILON)
+        if has_opponents:
+            near = gaps.argmin(axis=1)
+            near_gap, near_x, near_y = gaps[carriers, near], ahead_x[carriers, near], ahead_y[carriers, near]
+            side = np.sign(near_y)
+            dodging = (near_gap < _A["dodge_distance"]) & (near_x > 0)  # veer away from an opponent ahead
+            heading_y = np.where(dodging, heading_y - _A["dodge"] * np.where(side == 0, 1.0, side), heading_y)
+            open_space = near_gap > _A["open_space"]
+        else:
+            open_space = np.ones(len(rows), dtype=bool)
+        wanted = _direction(heading_x, heading_y)
+        sprinting, dribbling = games.sprinting[rows, player], games.dribbling[rows, player]
+        toggle = np.where(open_space, _SPRINT, _RELEASE_SPRINT)  # sprint in open space
+        settled = np.where(~open_space & ~dribbling, _DRIBBLE, _IDLE)  # else dribble
+        dribble = np.where(
+            games.direction[rows, player] != wanted, wanted, np.where(open_space != sprinting, toggle, settled)
+        )
+        return np.where(decided, actions, dribble)
+
+    @staticmethod
+    def _open_lanes(
+        me_x: np.ndarray, me_y: np.ndarray, mates_x: np.ndarray, mates_y: np.ndarray, ahead_x: np.ndarray,
+        ahead_y: np.ndarray, has_opponents: bool,
+    ) -> np.ndarray:  # fmt: skip
+        """Per carrier and teammate, whether no opponent (at ``ahead`` from the carrier) stands within
+        ``lane_width`` of the ball's path to him."""
+        if not has_opponents:
+            return np.ones(mates_x.shape, dtype=bool)
+        path_x, path_y = (mates_x - me_x[:, None])[:, None], (mates_y - me_y[:, None])[:, None]  # (carriers, 1, mates)
+        length2 = np.maximum(path_x * path_x + path_y * path_y, 1e-12)
+        relative_x, relative_y = ahead_x[:, :, None], ahead_y[:, :, None]  # (carriers, opponents, 1)
+        t = np.minimum(np.maximum((relative_x * path_x + relative_y * path_y) / length2, _0F), _1F)
+        miss_x, miss_y = relative_x - t * path_x, relative_y - t * path_y
+        return (miss_x * miss_x + miss_y * miss_y > _LANE2).all(axis=1)

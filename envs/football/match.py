@@ -1,7 +1,10 @@
 """A match: the game, the built-in AI for every player no agent controls, and the teams' rewards.
 
-Both API adapters (the PettingZoo env and the Gymnasium team env) drive a
-:class:`Match`; it holds what they share so that they play the same game.
+The API adapters (the PettingZoo env, the Gymnasium team env and their vector
+forms) drive a :class:`Match`; it holds what they share so that they play the
+same game.  A match of ``n_games`` plays that many games of one scenario at
+once, every rule, decision and reward computed for all of them together; a
+lone env's match is one of one game.
 """
 
 from __future__ import annotations
@@ -13,8 +16,8 @@ import numpy as np
 from ot_bench.validation import InvalidActionError
 
 from .ai import BuiltinAI
-from .engine import ACTIONS, HALF_LENGTH, IDLE, LEFT, RIGHT, Events, FootballGame, Scenario
-from .stats import MatchStats
+from .engine import ACTIONS, HALF_LENGTH, IDLE, LEFT, RIGHT, Events, FootballGame, FootballGames, Scenario, StepEvents
+from .stats import MatchCounts, MatchStats
 
 REWARDS = ("scoring", "checkpoints")
 CHECKPOINTS, CHECKPOINT_REWARD = 10, 0.1
@@ -26,6 +29,9 @@ def checkpoint_threshold(collected: int) -> float:
     return 0.99 - 0.8 / (CHECKPOINTS - 1) * collected
 
 
+_THRESHOLDS = np.array([checkpoint_threshold(k) for k in range(CHECKPOINTS)])
+
+
 class Match:
     """A game in which ``controlled[team]`` players of each team take agents' actions and the AI plays the rest.
 
@@ -34,7 +40,9 @@ class Match:
     the agents drive the team's first ``k`` players in the scenario's order.
     ``difficulty`` is the right team's built-in AI (a name or a number in
     [0, 1]); ``teammate_difficulty`` plays the left team's uncontrolled players
-    (GRF's ``left_team_difficulty``, 1.0 by default).
+    (GRF's ``left_team_difficulty``, 1.0 by default).  ``n_games`` games play
+    at once (:meth:`reset_games`, :meth:`step_games`); :meth:`reset` and
+    :meth:`step` play a match of one.
     """
 
     def __init__(
@@ -45,12 +53,15 @@ class Match:
         rewards: str = "scoring",
         teammate_difficulty: float | str = 1.0,
         ends: frozenset[str] | None = None,
+        n_games: int = 1,
     ) -> None:
         scenario = Scenario.load(scenario) if isinstance(scenario, str) else scenario
         if ends is not None:
             scenario = replace(scenario, ends=frozenset(ends))
-        self.game = FootballGame(scenario)
-        sizes = (self.game.n_left, self.game.n_right)
+        self.games = FootballGames(scenario, n_games)
+        self.n_games = self.games.n_games
+        self._game = FootballGame(games=self.games) if self.n_games == 1 else None
+        sizes = (self.games.n_left, self.games.n_right)
         for team, count in enumerate(controlled):
             if not 0 <= count <= sizes[team]:
                 raise ValueError(
@@ -62,80 +73,133 @@ class Match:
             raise ValueError(f"unknown rewards {rewards!r}; use 'scoring' or 'scoring,checkpoints'")
         self.checkpoints = "checkpoints" in parts
         self.controlled = tuple(controlled)
-        self.ais = (BuiltinAI(teammate_difficulty, LEFT), BuiltinAI(difficulty, RIGHT))
+        self.ais = (
+            BuiltinAI(teammate_difficulty, LEFT, n_games=self.n_games),
+            BuiltinAI(difficulty, RIGHT, n_games=self.n_games),
+        )
         for team, ai in enumerate(self.ais):
-            ai.configure(self.game, self.game.team_players[team][self.controlled[team] :])
+            ai.configure(self.games, self.games.team_players[team][self.controlled[team] :])
         self.lazy = np.array(scenario.lazy, dtype=np.int64)  # GRF's lazy players: they never move
-        self._actions = np.zeros(self.game.n, dtype=np.int64)
-        self._collected = np.zeros(2, dtype=np.int64)
-        self.stats = MatchStats()  # the match report of the game in progress
+        self._actions = np.zeros((self.n_games, self.games.n), dtype=np.int64)
+        self._collected = np.zeros((self.n_games, 2), dtype=np.int64)
+        self._rows = np.arange(self.n_games)
+        self.counts = MatchCounts(self.n_games)  # the match report of every game in progress
+        self._first_players = tuple(
+            np.tile(self.games.team_players[team][:count], (self.n_games, 1)) for team, count in enumerate(controlled)
+        )
+
+    @property
+    def game(self) -> FootballGame:
+        """The game of a match of one."""
+        if self._game is None:
+            raise AttributeError(f"a match of {self.n_games} games has no single game; use match.games")
+        return self._game
+
+    @property
+    def stats(self) -> MatchStats:
+        """The match report of the game in progress (of a match of one)."""
+        return self.counts.stats(0)
 
     @property
     def difficulty(self) -> float:
         return self.ais[RIGHT].parameters.difficulty
 
     def reset(self, seed: int | None = None) -> None:
-        game_seed, *ai_seeds = np.random.SeedSequence(seed).generate_state(3) if seed is not None else (None,) * 3
-        self.game.reset(None if seed is None else int(game_seed))
-        for ai, ai_seed in zip(self.ais, ai_seeds, strict=True):
-            ai.seed(None if ai_seed is None else int(ai_seed))
-        self._collected[:] = 0
-        self.stats = MatchStats()
+        self.reset_games([0], [seed])
+
+    def reset_games(self, games: list[int] | np.ndarray, seeds: list[int | None]) -> None:
+        """Start ``games`` afresh, game ``games[k]`` (its play and both AIs' decisions) from ``seeds[k]``."""
+        games = np.asarray(games, dtype=np.int64)
+        streams = [
+            np.random.SeedSequence(seed).generate_state(3) if seed is not None else (None,) * 3 for seed in seeds
+        ]
+        self.games.reset(games, [None if s[0] is None else int(s[0]) for s in streams])
+        for team, ai in enumerate(self.ais):
+            ai.seed_games(games.tolist(), [None if s[team + 1] is None else int(s[team + 1]) for s in streams])
+        self._collected[games] = 0
+        self.counts.reset(games)
 
     def controlled_players(self, team: int) -> np.ndarray:
-        """World indices of the players the team's agents drive now (in agent order)."""
+        """World indices of the players the team's agents drive now (in agent order), of the game of one."""
+        return self.controlled_players_all(team)[0]
+
+    def controlled_players_all(self, team: int) -> np.ndarray:
+        """``(games, k)``: world indices of the players the team's agents drive now in every game."""
         count = self.controlled[team]
         if count == 1:
-            return np.array([self.game.active_player(team)])
-        return self.game.team_players[team][:count]
+            return self.games.active_players(team)[:, None]
+        return self._first_players[team]
 
     def check_actions(self, team: int, actions: np.ndarray, agent_names: list[str]) -> np.ndarray:
         """``actions`` for the team's controlled players as an int array, or an error naming the agent."""
         array = np.asarray(actions)
         count = self.controlled[team]
-        if array.shape != (count,) or not np.issubdtype(array.dtype, np.integer):
+        if array.shape != (count,) or array.dtype.kind not in "iu":
             raise InvalidActionError(f"{TEAM_NAMES[team]} team: expected {count} integer actions, got {actions!r}")
-        bad = np.flatnonzero((array < 0) | (array >= len(ACTIONS)))
-        if len(bad):
-            raise InvalidActionError(
-                f"agent {agent_names[bad[0]]!r}: action {array[bad[0]]!r} is not a valid action id; "
-                f"valid ids are 0 to {len(ACTIONS) - 1} ({', '.join(f'{i}={a}' for i, a in enumerate(ACTIONS))})"
-            )
+        check_ids(array, agent_names)
         return array
 
     def step(self, left: np.ndarray, right: np.ndarray) -> tuple[Events, np.ndarray]:
-        """Play one step with the agents' actions (already checked); the rewards of (left, right)."""
-        game, actions = self.game, self._actions
+        """Play one step of the game of one with the agents' actions (already checked); the rewards of (left,
+        right)."""
+        events, rewards = self.step_games(np.asarray(left)[None], np.asarray(right)[None])
+        return events.of(0), rewards[0]
+
+    def step_games(
+        self, left: np.ndarray, right: np.ndarray, playing: np.ndarray | None = None
+    ) -> tuple[StepEvents, np.ndarray]:
+        """Play one step of every game (of those ``playing``, a mask) with the agents' actions, ``(games, k)`` per
+        team (already checked); the events and the ``(games, 2)`` rewards of (left, right)."""
+        games, actions = self.games, self._actions
         for team, given in ((LEFT, left), (RIGHT, right)):
-            players = game.team_players[team]
-            if self.controlled[team] < len(players):
-                actions[players] = self.ais[team].act(game)
-            if self.controlled[team]:
-                actions[self.controlled_players(team)] = given
-        actions[self.lazy] = IDLE
-        events = game.step(actions)
-        self.stats.observe(game, events)
-        rewards = np.zeros(2)
-        if events.goal >= 0:
-            rewards[events.goal] += 1.0
-            rewards[1 - events.goal] -= 1.0
+            players, count = games.team_slices[team], self.controlled[team]
+            if count < players.stop - players.start:
+                actions[:, players] = self.ais[team].act_all(games)
+            if count == 1:
+                actions[self._rows, games.active_players(team)] = given[:, 0]
+            elif count:  # the team's first players
+                actions[:, players.start : players.start + count] = given
+        if len(self.lazy):
+            actions[:, self.lazy] = IDLE
+        events = games.step(actions, playing)
+        self.counts.observe(games, events, playing)
+        rewards = np.zeros((self.n_games, 2))
+        scored = (events.goal >= 0).nonzero()[0]
+        if len(scored):
+            rewards[scored, events.goal[scored]] += 1.0
+            rewards[scored, 1 - events.goal[scored]] -= 1.0
         if self.checkpoints:
-            rewards += self._checkpoint_rewards(events)
+            rewards += self._checkpoint_rewards(events, playing)
         return events, rewards
 
-    def _checkpoint_rewards(self, events: Events) -> np.ndarray:
-        rewards = np.zeros(2)
-        if events.goal >= 0:  # a goal pays every checkpoint not yet collected
-            rewards[events.goal] += CHECKPOINT_REWARD * (CHECKPOINTS - self._collected[events.goal])
-            self._collected[events.goal] = CHECKPOINTS
-            return rewards
-        team = self.game.owner_team
-        if team < 0:
-            return rewards
-        sign = 1.0 if team == LEFT else -1.0
-        carrier = self.game.position[self.game.owner] * sign
-        distance = float(np.hypot(carrier[0] - HALF_LENGTH, carrier[1]))
-        while self._collected[team] < CHECKPOINTS and distance <= checkpoint_threshold(self._collected[team]):
-            rewards[team] += CHECKPOINT_REWARD
-            self._collected[team] += 1
+    def _checkpoint_rewards(self, events: StepEvents, playing: np.ndarray | None) -> np.ndarray:
+        rewards = np.zeros((self.n_games, 2))
+        scored = np.flatnonzero(events.goal >= 0)  # a goal pays every checkpoint not yet collected
+        scorer = events.goal[scored]
+        rewards[scored, scorer] += CHECKPOINT_REWARD * (CHECKPOINTS - self._collected[scored, scorer])
+        self._collected[scored, scorer] = CHECKPOINTS
+        team = self.games.owner_team
+        carrying = (events.goal < 0) & (team >= 0)
+        if playing is not None:
+            carrying &= playing
+        games = np.flatnonzero(carrying)
+        team = team[games]
+        sign = np.where(team == LEFT, 1.0, -1.0)
+        carrier = self.games.position[games, self.games.owner[games]] * sign[:, None]
+        distance = np.hypot(carrier[:, 0] - HALF_LENGTH, carrier[:, 1])
+        reached = (distance[:, None] <= _THRESHOLDS).sum(axis=1)  # the ladder's thresholds fall: a prefix of it
+        new = np.maximum(reached - self._collected[games, team], 0)
+        rewards[games, team] += CHECKPOINT_REWARD * new
+        self._collected[games, team] += new
         return rewards
+
+
+def check_ids(actions: np.ndarray, agent_names: list[str]) -> None:
+    """Every id in 0..18, or an error naming the first agent whose id is not."""
+    wrong = (actions < 0) | (actions >= len(ACTIONS))
+    if np.count_nonzero(wrong):
+        bad = np.flatnonzero(wrong)
+        raise InvalidActionError(
+            f"agent {agent_names[bad[0]]!r}: action {actions.flat[bad[0]]!r} is not a valid action id; "
+            f"valid ids are 0 to {len(ACTIONS) - 1} ({', '.join(f'{i}={a}' for i, a in enumerate(ACTIONS))})"
+        )

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from .engine import GAME_MODES, MAX_TEAM, FootballGame
+from .engine import GAME_MODES, MAX_TEAM, FootballGame, FootballGames
 
 OBSERVATION_TYPES = ("simple115", "raw", "ownership")
 SIMPLE115_BOUND = 2.0  # positions stay within 1.1 units and per-step speeds far below 1
@@ -75,58 +75,116 @@ def _raw_space(n_own: int, n_other: int) -> spaces.Dict:
 
 
 class Observer:
-    """Builds one team's observations of a game (``team`` 0 left, 1 right)."""
+    """Builds one team's observations (``team`` 0 left, 1 right) of a :class:`FootballGame`, or of every game of a
+    :class:`FootballGames` at once (the ``*_all`` methods, the games first)."""
 
-    def __init__(self, game: FootballGame, team: int, kind: str = "simple115") -> None:
+    def __init__(self, game: FootballGame | FootballGames, team: int, kind: str = "simple115") -> None:
         observation_space(kind, 1, 1)  # checks the kind
         self.game, self.team, self.kind = game, team, kind
-        self.own, self.other = game.team_players[team], game.team_players[1 - team]
+        self.games = game.games if isinstance(game, FootballGame) else game
+        games = self.games
+        self.own, self.other = games.team_players[team], games.team_players[1 - team]
         self.sign = 1.0 if team == 0 else -1.0
-        self.own_slice, self.other_slice = game.team_slices[team], game.team_slices[1 - team]
+        self.own_slice, self.other_slice = games.team_slices[team], games.team_slices[1 - team]
         self._sizes = (len(self.own), len(self.other))
-        self._block = np.zeros((4, MAX_TEAM, 2))
-        self._vector = np.zeros(115, dtype=np.float32)
+        self._rows = np.arange(games.n_games)
+        self._block = np.zeros((games.n_games, 4, MAX_TEAM, 2))
         # Mirroring multiplies x and y (not the ball's height) by the team's sign; padding stays -1.
         self._mirror = np.full(94, self.sign, dtype=np.float32)
         self._mirror[[90, 93]] = 1.0
         for row, size in enumerate((len(self.own), len(self.own), len(self.other), len(self.other))):
             self._mirror[row * 22 + 2 * size : (row + 1) * 22] = 1.0
-        self._block[0, len(self.own) :] = -1.0
-        self._block[1, len(self.own) :] = -1.0
-        self._block[2:, len(self.other) :] = -1.0
+        self._block[:, 0, len(self.own) :] = -1.0
+        self._block[:, 1, len(self.own) :] = -1.0
+        self._block[:, 2:, len(self.other) :] = -1.0
+        self._frame = np.array([self.sign, self.sign, 1.0])
+        # By the ball's owner (-1, nobody, last): 0 when nobody has the ball, 1 when this team has it, 2 the other.
+        self._column_of = np.append(np.where(games.team == team, 1, 2), 0)
+        self._slots = np.arange(MAX_TEAM)
+
+    def _ownership_column(self) -> np.ndarray:
+        return self._column_of[self.games.owner]
+
+    def ownership_all(self) -> np.ndarray:
+        onehot = np.zeros((self.games.n_games, 3), dtype=np.float32)
+        onehot[self._rows, self._ownership_column()] = 1.0
+        return onehot
+
+    def simple115_all(self) -> np.ndarray:
+        """``(games, 115)``: the team's vector of every game, with no active player set (see :meth:`for_players`)."""
+        games, block = self.games, self._block
+        n_own, n_other = self._sizes
+        block[:, 0, :n_own] = games.position[:, self.own_slice]
+        block[:, 1, :n_own] = games.velocity[:, self.own_slice]
+        block[:, 2, :n_other] = games.position[:, self.other_slice]
+        block[:, 3, :n_other] = games.velocity[:, self.other_slice]
+        vector = np.zeros((games.n_games, 115), dtype=np.float32)
+        vector[:, :88] = block.reshape(games.n_games, 88)
+        vector[:, 88:91] = games.ball
+        vector[:, 91:94] = games.ball_velocity
+        vector[:, :94] *= self._mirror
+        vector[self._rows, 94 + self._ownership_column()] = 1.0
+        vector[self._rows, 108 + games.mode] = 1.0
+        return vector
+
+    def for_players_all(self, indices: np.ndarray) -> np.ndarray:
+        """``(games, k, ...)`` observations, one per controlled player (``indices[g]``: k indices into the team)."""
+        indices = np.asarray(indices)
+        base = self.ownership_all() if self.kind == "ownership" else self.simple115_all()
+        k = indices.shape[1]
+        vectors = np.empty((base.shape[0], k, base.shape[1]), dtype=np.float32)
+        vectors[...] = base[:, None]
+        if self.kind != "ownership":
+            vectors[self._rows[:, None], self._slots[:k], _ACTIVE.start + indices] = 1.0
+        return vectors
+
+    def observe_all(self, active: np.ndarray) -> Any:
+        """Every game's observation of its player ``active[g]`` (an index into the team): an array with the games
+        first, or (``raw``) a dict of such arrays."""
+        if self.kind == "raw":
+            return self.raw_all(active)
+        return self.for_players_all(np.asarray(active)[:, None])[:, 0]
+
+    def raw_all(self, active: np.ndarray) -> dict[str, np.ndarray]:
+        """GRF's raw dict, every entry an array with the games first."""
+        games, sign, rows = self.games, self.sign, self._rows
+        column = self._ownership_column()
+        start = np.where(column == 1, self.own_slice.start, self.other_slice.start)
+        active = np.asarray(active, dtype=np.int64)
+        observation: dict[str, np.ndarray] = {
+            "ball": (games.ball * self._frame).astype(np.float32),
+            "ball_direction": (games.ball_velocity * self._frame).astype(np.float32),
+            "ball_rotation": np.zeros((games.n_games, 3), dtype=np.float32),
+            "ball_owned_team": column - 1,
+            "ball_owned_player": np.where(column == 0, -1, games.owner - start),
+            "active": active.copy(),
+            "sticky_actions": games.sticky_actions()[rows, self.own[active]].astype(np.int8),
+            "score": games.score[:, [self.team, 1 - self.team]],
+            "steps_left": games.scenario.steps - games.steps,
+            "game_mode": games.mode.copy(),
+        }
+        for prefix, players in (("left_team", self.own_slice), ("right_team", self.other_slice)):
+            size = players.stop - players.start
+            observation[prefix] = (games.position[:, players] * sign).astype(np.float32)
+            observation[f"{prefix}_direction"] = (games.velocity[:, players] * sign).astype(np.float32)
+            observation[f"{prefix}_tired_factor"] = games.tired[:, players].astype(np.float32)
+            observation[f"{prefix}_yellow_card"] = np.zeros((games.n_games, size), dtype=np.int8)
+            observation[f"{prefix}_active"] = np.ones((games.n_games, size), dtype=np.int8)  # no red cards: all play
+            observation[f"{prefix}_roles"] = np.broadcast_to(games.roles[players], (games.n_games, size)).copy()
+        return observation
+
+    # One game's views: game 0's row of the above.
 
     def ownership(self) -> np.ndarray:
-        owner = self.game.owner_team
-        onehot = np.zeros(3, dtype=np.float32)
-        onehot[0 if owner < 0 else 1 if owner == self.team else 2] = 1.0
-        return onehot
+        return self.ownership_all()[0]
 
     def simple115(self) -> np.ndarray:
         """The team's vector with no active player set (see :meth:`for_players`)."""
-        game, block = self.game, self._block
-        n_own, n_other = self._sizes
-        block[0, :n_own] = game.position[self.own_slice]
-        block[1, :n_own] = game.velocity[self.own_slice]
-        block[2, :n_other] = game.position[self.other_slice]
-        block[3, :n_other] = game.velocity[self.other_slice]
-        vector = self._vector
-        vector[:88] = block.ravel()
-        vector[88:91] = game.ball
-        vector[91:94] = game.ball_velocity
-        vector[:94] *= self._mirror
-        vector[94:] = 0.0
-        owner = game.owner_team
-        vector[94 if owner < 0 else 95 if owner == self.team else 96] = 1.0
-        vector[108 + game.mode] = 1.0
-        return vector.copy()
+        return self.simple115_all()[0]
 
     def for_players(self, indices: np.ndarray) -> np.ndarray:
         """``(len(indices), ...)`` observations, one per controlled player (``indices`` into the team)."""
-        base = self.ownership() if self.kind == "ownership" else self.simple115()
-        vectors = np.repeat(base[None], len(indices), axis=0)
-        if self.kind != "ownership":
-            vectors[np.arange(len(indices)), _ACTIVE.start + indices] = 1.0
-        return vectors
+        return self.for_players_all(np.asarray(indices)[None])[0]
 
     def observe(self, active: int) -> Any:
         """The observation of the player ``active`` (an index into the team)."""
@@ -135,30 +193,14 @@ class Observer:
         return self.for_players(np.array([active]))[0]
 
     def raw(self, active: int) -> dict[str, Any]:
-        game, sign = self.game, self.sign
-        owner = game.owner
-        owned_team = -1 if owner < 0 else 0 if game.team[owner] == self.team else 1
-        owned_player = -1
-        if owner >= 0:
-            team_of_owner = self.own if owned_team == 0 else self.other
-            owned_player = int(np.flatnonzero(team_of_owner == owner)[0])
-        observation: dict[str, Any] = {
-            "ball": (game.ball * [sign, sign, 1.0]).astype(np.float32),
-            "ball_direction": (game.ball_velocity * [sign, sign, 1.0]).astype(np.float32),
-            "ball_rotation": np.zeros(3, dtype=np.float32),
-            "ball_owned_team": owned_team,
-            "ball_owned_player": owned_player,
-            "active": int(active),
-            "sticky_actions": game.sticky_actions()[self.own[active]].astype(np.int8),
-            "score": game.score[[self.team, 1 - self.team]].copy(),
-            "steps_left": np.array(game.scenario.steps - game.steps, dtype=np.int64),
-            "game_mode": int(game.mode),
-        }
-        for prefix, players in (("left_team", self.own), ("right_team", self.other)):
-            observation[prefix] = (game.position[players] * sign).astype(np.float32)
-            observation[f"{prefix}_direction"] = (game.velocity[players] * sign).astype(np.float32)
-            observation[f"{prefix}_tired_factor"] = game.tired[players].astype(np.float32)
-            observation[f"{prefix}_yellow_card"] = np.zeros(len(players), dtype=np.int8)
-            observation[f"{prefix}_active"] = np.ones(len(players), dtype=np.int8)  # no red cards: all play
-            observation[f"{prefix}_roles"] = game.roles[players].copy()
-        return observation
+        return raw_row(self.raw_all(np.array([active])), 0)
+
+
+_SCALARS = ("ball_owned_team", "ball_owned_player", "active", "game_mode")  # Discrete entries: Python ints
+
+
+def raw_row(batch: dict[str, np.ndarray], game: int) -> dict[str, Any]:
+    """One game's raw dict out of :meth:`Observer.raw_all`'s."""
+    row = {key: int(values[game]) if key in _SCALARS else values[game] for key, values in batch.items()}
+    row["steps_left"] = np.array(row["steps_left"], dtype=np.int64)
+    return row

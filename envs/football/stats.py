@@ -11,10 +11,12 @@ takes the ball from its carrier (a standing tackle or a slide).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
-from .engine import CORNER, SHOT, THROW_IN, Events, FootballGame
+import numpy as np
+
+from .engine import CORNER, SHOT, THROW_IN, FootballGames, StepEvents
 
 
 @dataclass
@@ -32,56 +34,16 @@ class TeamStats:
     offsides: int = 0  # this team's players caught offside
 
 
+COUNTS = tuple(item.name for item in fields(TeamStats))
+GOALS, SHOTS, ON_TARGET, SAVES, PASSES, COMPLETED, POSSESSION, TACKLES, CORNERS, THROW_INS, OFFSIDES = range(11)
+
+
 @dataclass
 class MatchStats:
-    """Both teams' statistics of one game: call :meth:`observe` after every step."""
+    """Both teams' statistics of one game (:meth:`MatchCounts.stats`)."""
 
     teams: tuple[TeamStats, TeamStats] = field(default_factory=lambda: (TeamStats(), TeamStats()))
     steps: int = 0
-    _pass: tuple[int, int] | None = None  # (team, passer) of the pass in flight
-    _shot: int = -1  # the team whose shot is in flight
-
-    def observe(self, game: FootballGame, events: Events) -> None:
-        self.steps += 1
-        for player, action in events.kicks:
-            team = int(game.team[player])
-            if action == SHOT:
-                self.teams[team].shots += 1
-                self._shot, self._pass = team, None
-            else:
-                self.teams[team].passes += 1
-                self._pass, self._shot = (team, player), -1
-        if events.save >= 0:
-            keeper_team = int(game.team[events.save])
-            if self._shot == 1 - keeper_team:
-                self.teams[self._shot].on_target += 1
-                self.teams[keeper_team].saves += 1
-            self._shot, self._pass = -1, None
-        if events.goal >= 0:
-            self.teams[events.goal].goals += 1
-            if self._shot == events.goal:
-                self.teams[events.goal].on_target += 1
-            self._shot, self._pass = -1, None
-        if events.offside >= 0:
-            self.teams[int(game.team[events.offside])].offsides += 1
-        if events.tackle >= 0:
-            self.teams[int(game.team[events.tackle])].tackles_won += 1
-        if events.restart >= 0:
-            restarting = game.owner_team
-            if events.restart == CORNER and restarting >= 0:
-                self.teams[restarting].corners += 1
-            elif events.restart == THROW_IN and restarting >= 0:
-                self.teams[restarting].throw_ins += 1
-            self._shot, self._pass = -1, None
-        elif game.owner >= 0:
-            if self._pass is not None:
-                team, passer = self._pass
-                if game.owner_team == team and game.owner != passer:
-                    self.teams[team].completed_passes += 1
-            self._shot, self._pass = -1, None
-        holder = game.owner_team if game.owner >= 0 else game.last_touch_team
-        if holder >= 0:
-            self.teams[holder].possession_steps += 1
 
     def report(self) -> list[dict[str, Any]]:
         """Per team (left, right): the counts, and possession, conversion and pass completion as shares."""
@@ -94,3 +56,88 @@ class MatchStats:
             row["pass_completion"] = team.completed_passes / team.passes if team.passes else float("nan")
             rows.append(row)
         return rows
+
+
+class MatchCounts:
+    """Every game's statistics of a :class:`FootballGames`: :meth:`observe` after every step, :meth:`reset` with
+    the games."""
+
+    def __init__(self, n_games: int) -> None:
+        self.counts = np.zeros((n_games, 2, len(COUNTS)), dtype=np.int64)  # games x teams x COUNTS
+        self.steps = np.zeros(n_games, dtype=np.int64)
+        self._pass_team = np.full(n_games, -1, dtype=np.int64)  # the team and the passer of the pass in flight
+        self._passer = np.full(n_games, -1, dtype=np.int64)
+        self._shot = np.full(n_games, -1, dtype=np.int64)  # the team whose shot is in flight
+        self._everyone = np.ones(n_games, dtype=bool)
+
+    def reset(self, games: np.ndarray) -> None:
+        self.counts[games] = 0
+        self.steps[games] = 0
+        self._pass_team[games] = self._passer[games] = self._shot[games] = -1
+
+    def _count(self, games: np.ndarray, teams: np.ndarray, what: int) -> None:
+        self.counts[games, teams, what] += 1
+
+    def _settle(self, games: np.ndarray) -> None:
+        self._shot[games] = self._pass_team[games] = -1
+
+    def observe(self, games: FootballGames, events: StepEvents, playing: np.ndarray | None = None) -> None:
+        """Count one step of every game (of those ``playing``, a mask)."""
+        live = self._everyone if playing is None else playing
+        self.steps += live
+        owner_team = games.owner_team
+        restarted = None
+        if np.count_nonzero(events.values >= 0):  # most steps of most games see none of these
+            self._events(games, events, live, owner_team)
+            restarted = live & (events.restart >= 0)
+        owner = games.owner
+        pending = (self._pass_team >= 0) | (self._shot >= 0)
+        controlled = live & (owner >= 0) & pending
+        if restarted is not None:
+            controlled &= ~restarted
+        controlled = controlled.nonzero()[0]
+        if len(controlled):  # the next player to control the ball completes a pass, or not
+            pass_team = self._pass_team[controlled]
+            completed = (pass_team >= 0) & (owner_team[controlled] == pass_team)
+            completed &= owner[controlled] != self._passer[controlled]
+            self._count(controlled[completed], pass_team[completed], COMPLETED)
+            self._settle(controlled)
+        holder = np.where(owner >= 0, owner_team, games.last_touch_team)
+        holding = (live & (holder >= 0)).nonzero()[0]
+        self._count(holding, holder[holding], POSSESSION)
+
+    def _events(self, games: FootballGames, events: StepEvents, live: np.ndarray, owner_team: np.ndarray) -> None:
+        team = games.team
+        kicked = (live & (events.kicker >= 0)).nonzero()[0]
+        kick_team = team[events.kicker[kicked]]
+        shot = events.kick[kicked] == SHOT
+        self._count(kicked[shot], kick_team[shot], SHOTS)
+        self._shot[kicked[shot]], self._pass_team[kicked[shot]] = kick_team[shot], -1
+        passed = kicked[~shot]
+        self._count(passed, kick_team[~shot], PASSES)
+        self._pass_team[passed], self._passer[passed], self._shot[passed] = kick_team[~shot], events.kicker[passed], -1
+        saved = (live & (events.save >= 0)).nonzero()[0]
+        keeper_team = team[events.save[saved]]
+        on = self._shot[saved] == 1 - keeper_team
+        self._count(saved[on], self._shot[saved[on]], ON_TARGET)
+        self._count(saved[on], keeper_team[on], SAVES)
+        self._settle(saved)
+        scored = (live & (events.goal >= 0)).nonzero()[0]
+        scorer = events.goal[scored]
+        self._count(scored, scorer, GOALS)
+        on = self._shot[scored] == scorer
+        self._count(scored[on], scorer[on], ON_TARGET)
+        self._settle(scored)
+        for kind, what in ((events.offside, OFFSIDES), (events.tackle, TACKLES)):
+            happened = (live & (kind >= 0)).nonzero()[0]
+            self._count(happened, team[kind[happened]], what)
+        restarted = live & (events.restart >= 0)
+        for mode, what in ((CORNER, CORNERS), (THROW_IN, THROW_INS)):
+            restart = (restarted & (events.restart == mode) & (owner_team >= 0)).nonzero()[0]
+            self._count(restart, owner_team[restart], what)
+        self._settle(restarted.nonzero()[0])
+
+    def stats(self, game: int = 0) -> MatchStats:
+        """Game ``game``'s match report so far."""
+        teams = tuple(TeamStats(*(int(v) for v in self.counts[game, side])) for side in (0, 1))
+        return MatchStats(teams=teams, steps=int(self.steps[game]))

@@ -1,4 +1,9 @@
-"""The Gymnasium team env: one agent controls all players of the left team against the built-in AI."""
+"""The Gymnasium team env: one agent controls all players of the left team against the built-in AI.
+
+:class:`TeamPlay` is what the env does, for any number of games at once;
+:class:`FootballTeamEnv` plays one game with it, and
+:class:`~ot_bench.envs.football.vector.FootballVectorEnv` many.
+"""
 
 from __future__ import annotations
 
@@ -11,9 +16,9 @@ from gymnasium import spaces
 from ot_bench.validation import InvalidActionError, check_render_mode
 
 from .ai import DIFFICULTIES
-from .engine import ACTIONS, LEFT, RIGHT, Role, Scenario, scenario_names
+from .engine import ACTIONS, LEFT, RIGHT, Role, Scenario, StepEvents, scenario_names
 from .match import Match
-from .observation import Observer, observation_space
+from .observation import Observer, observation_space, raw_row
 from .render import rgb_frame
 
 TASK_KINDS = ("game", "attack")
@@ -39,6 +44,73 @@ ACADEMY_TASKS = tuple(academy_task(name) for name in scenario_names() if name.st
 def academy_scenario(task: str) -> str:
     """``"academy-3-vs-1-with-keeper"`` -> the scenario ``"academy_3_vs_1_with_keeper"``."""
     return task.replace("-", "_")
+
+
+class TeamPlay:
+    """The team env's game for ``n_games`` games at once: the match, the left team's observations, the checks on
+    the agent's actions, the rewards, ends and infos (arrays with the games first).  The arguments are
+    :class:`FootballTeamEnv`'s."""
+
+    def __init__(
+        self,
+        n_games: int = 1,
+        difficulty: float | str = "easy",
+        scenario: str = "full_game",
+        task: str = "game",
+        observation_type: str = "simple115",
+        rewards: str = "scoring",
+        teammate_difficulty: float | str = 1.0,
+        control: str = "team",
+    ) -> None:
+        if task not in TASK_KINDS:
+            raise ValueError(f"unknown football task {task!r}; use one of {', '.join(TASK_KINDS)}")
+        if control not in CONTROLS:
+            raise ValueError(f"unknown control {control!r}; use one of {', '.join(CONTROLS)}")
+        ends = frozenset({"goal", "possession"}) if task == "attack" else None
+        spec = Scenario.load(scenario)
+        n = len(spec.left)
+        controlled = n if control == "team" else 1
+        self.match = Match(spec, difficulty, (controlled, 0), rewards, teammate_difficulty, ends=ends, n_games=n_games)
+        self.games = self.match.games
+        self.kind, self.control = task, control
+        level = (
+            difficulty
+            if isinstance(difficulty, str)
+            else next((name for name, value in DIFFICULTIES.items() if value == difficulty), f"{difficulty:g}")
+        )
+        academy = academy_task(scenario)
+        self.task_name = academy if academy in ACADEMY_TASKS else task_name(level, task)
+        self.observer = Observer(self.games, LEFT, observation_type)
+        self.observation_space = observation_space(observation_type, n, self.games.n_right)
+        self.action_space = (
+            spaces.MultiDiscrete([len(ACTIONS)] * n) if control == "team" else spaces.Discrete(len(ACTIONS))
+        )
+        roles = [Role(role).name for role in self.games.roles[:n]]  # errors say "player 3 (LB)"
+        self.names = [f"player {i} ({r})" for i, r in enumerate(roles)] if control == "team" else ["active player"]
+        self.controlled = controlled
+        self._none = np.zeros((self.games.n_games, 0), dtype=np.int64)
+
+    def observe(self) -> Any:
+        """Every game's observation (of its active player: ball carrier, else nearest the ball)."""
+        return self.observer.observe_all(self.games.active_players(LEFT) - self.games.team_slices[LEFT].start)
+
+    def play(self, actions: np.ndarray, playing: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, StepEvents]:
+        """One step of every game (of those ``playing``) with the agent's ``(games, controlled)`` actions (checked):
+        the left team's rewards, which games ended, and the events."""
+        events, rewards = self.match.step_games(actions, self._none, playing)
+        return rewards[:, LEFT], self.games.done.copy(), events
+
+    def infos(self, events: StepEvents | None = None, ended: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """Every game's info: ``score``, ``goal_difference``, ``game_mode`` and, after a step, ``goal`` and
+        ``is_success`` (a won game, or in an attack a goal scored; false until the game ``ended``)."""
+        score = self.games.score
+        difference = score[:, LEFT] - score[:, RIGHT]
+        info = {"score": score.copy(), "goal_difference": difference, "game_mode": self.games.mode.copy()}
+        if events is not None:
+            info["goal"] = events.goal.copy()
+            success = events.goal == LEFT if self.kind == "attack" else difference > 0
+            info["is_success"] = success & ended
+        return info
 
 
 class FootballTeamEnv(gym.Env):
@@ -111,35 +183,20 @@ class FootballTeamEnv(gym.Env):
         control: str = "team",
     ) -> None:
         check_render_mode(render_mode, self.metadata)
-        if task not in TASK_KINDS:
-            raise ValueError(f"unknown football task {task!r}; use one of {', '.join(TASK_KINDS)}")
-        if control not in CONTROLS:
-            raise ValueError(f"unknown control {control!r}; use one of {', '.join(CONTROLS)}")
-        ends = frozenset({"goal", "possession"}) if task == "attack" else None
-        spec = Scenario.load(scenario)
-        n = len(spec.left)
-        controlled = n if control == "team" else 1
-        self.match = Match(spec, difficulty, (controlled, 0), rewards, teammate_difficulty, ends=ends)
+        self.play = TeamPlay(1, difficulty, scenario, task, observation_type, rewards, teammate_difficulty, control)
+        self.match, self.kind, self.control, self.task_name = (
+            self.play.match,
+            self.play.kind,
+            self.play.control,
+            self.play.task_name,
+        )
         self.game = self.match.game
-        self.kind = task
-        level = (
-            difficulty
-            if isinstance(difficulty, str)
-            else next((name for name, value in DIFFICULTIES.items() if value == difficulty), f"{difficulty:g}")
-        )
-        academy = academy_task(scenario)
-        self.task_name = academy if academy in ACADEMY_TASKS else task_name(level, task)
-        self.observer = Observer(self.game, LEFT, observation_type)
-        self.observation_space = observation_space(observation_type, n, self.game.n_right)
-        self.control = control
-        self.action_space = (
-            spaces.MultiDiscrete([len(ACTIONS)] * n) if control == "team" else spaces.Discrete(len(ACTIONS))
-        )
+        self.observer = self.play.observer
+        self.observation_space, self.action_space = self.play.observation_space, self.play.action_space
         self.render_mode = render_mode
-        self._idle = np.zeros(controlled, dtype=np.int64)
-        roles = [Role(role).name for role in self.game.roles[:n]]  # errors say "player 3 (LB)"
-        self._names = [f"player {i} ({r})" for i, r in enumerate(roles)] if control == "team" else ["active player"]
-        self._none = np.zeros(0, dtype=np.int64)
+        self._raw = observation_type == "raw"
+        self._idle = np.zeros(self.play.controlled, dtype=np.int64)
+        self._names = self.play.names
 
     @property
     def elapsed_steps(self) -> int:
@@ -185,24 +242,24 @@ class FootballTeamEnv(gym.Env):
     def _play(self, actions: np.ndarray) -> tuple[Any, float, bool, bool, dict]:
         if self.game.done:
             raise RuntimeError("the episode is over; call reset()")
-        events, rewards = self.match.step(actions, self._none)
-        terminated = self.game.done
+        rewards, ended, events = self.play.play(actions[None])
+        terminated = bool(ended[0])
         info = self._info()
-        info["goal"] = events.goal
+        info["goal"] = int(events.goal[0])
         if terminated:
-            goal_difference = info["goal_difference"]
-            info["is_success"] = bool(events.goal == LEFT) if self.kind == "attack" else goal_difference > 0
-        return self._observe(), float(rewards[LEFT]), terminated, False, info
+            info["is_success"] = bool(events.goal[0] == LEFT) if self.kind == "attack" else info["goal_difference"] > 0
+        return self._observe(), float(rewards[0]), terminated, False, info
 
     def _observe(self) -> Any:
-        return self.observer.observe(self.game.active_player(LEFT) - self.game.team_players[LEFT][0])
+        observation = self.play.observe()
+        return raw_row(observation, 0) if self._raw else observation[0]
 
     def _info(self) -> dict:
         score = self.game.score
         return {
             "score": (int(score[LEFT]), int(score[RIGHT])),
             "goal_difference": int(score[LEFT] - score[RIGHT]),
-            "game_mode": int(self.game.mode),
+            "game_mode": self.game.mode,
         }
 
     def render(self) -> np.ndarray | None:

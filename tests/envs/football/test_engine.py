@@ -37,8 +37,7 @@ def set_ball(game: FootballGame, xyz, velocity, touched_by: int) -> None:
     game.owner = -1
     game.ball[:] = xyz
     game.ball_velocity[:] = velocity
-    game.last_touch_team = touched_by
-    game._sync_ball_body()
+    game.last_touch_team = touched_by  # (pymunk's bodies take the arrays' state at every step)
 
 
 def clear_area(game: FootballGame, centre, radius: float = 0.15) -> None:
