@@ -223,7 +223,8 @@ def result(folder: Path, method: str) -> dict[str, Any] | None:
     return {
         "method": "ours", "steps_to_threshold": reached, "env_steps": metrics["env_steps"],
         "budget": metrics["budget"], "final_success": metrics["final_success"], "episodes": metrics["episodes"],
-        "wall_clock_s": metrics["wall_clock_s"], "seed": config["seed"],
+        "wall_clock_s": metrics["wall_clock_s"], "seed": config["seed"], "levels": metrics["levels"],
+        "levels_learned": metrics["levels_learned"],
     }  # fmt: skip
 
 
@@ -234,6 +235,8 @@ def summary(folder: Path, method: str) -> str:
     reached = found["steps_to_threshold"]
     where = f"0.9 at {reached:,} steps" if reached is not None else f"not reached in {found['env_steps']:,} steps"
     final = found["final_success"]
+    if final is None and method == "ours":  # not every level learned: no composed agent to evaluate
+        return f"{where}, {found['levels_learned']} of {found['levels']} levels learned"
     if final is None:  # a peer that ended below the gate: its last training episodes
         return f"{where}, last {GATE_EPISODES} training episodes' success {found['final_train_success']:.2f}"
     return f"{where}, final success {final:.2f}"
