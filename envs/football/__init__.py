@@ -5,13 +5,17 @@ parameters), ``scenarios.toml`` (formation and scenarios), ``hyperparameters.tom
 (the paper's Table 10), ``engine.py`` (the game on pymunk), ``ai.py`` (the
 built-in AI), ``match.py`` (game + AI + rewards), ``observation.py``,
 ``render.py``, ``env.py`` (the PettingZoo env; its docstring is the card),
-``team.py`` (the Gymnasium team env), ``templates.py`` (option templates and
-the hierarchy), ``expert.py`` (the scripted attack/defend policy).
+``team.py`` (the Gymnasium team env), ``vector.py`` (many games in one
+process: the team env's ``VectorEnv`` and the PettingZoo env batched),
+``templates.py`` (option templates and the hierarchy), ``expert.py`` (the
+scripted attack/defend policy).
 
 Importing :mod:`ot_bench` registers the PettingZoo ``ot_bench/football-v1``
 (``pettingzoo.make("parallel", ...)`` or ``"aec"``) and the Gymnasium
 ``ot_bench/FootballTeam-{Easy,Medium,Hard}-v1`` (and ``-Attack-`` variants of
-the hierarchy's second level).
+the hierarchy's second level); ``gymnasium.make_vec`` of any of them gives
+:class:`FootballVectorEnv`, and :func:`parallel_vector_env` the PettingZoo env's
+batched form.
 """
 
 import gymnasium as gym
@@ -21,17 +25,18 @@ from ot_bench.evaluation import Protocol
 from ot_bench.registry import World, register_world
 
 from .ai import DIFFICULTIES, BuiltinAI
-from .engine import ACTIONS, RULES, SCENARIO_DATA, FootballGame, Scenario, scenario_names
+from .engine import ACTIONS, RULES, SCENARIO_DATA, FootballGame, FootballGames, Scenario, scenario_names
 from .env import FootballParallelEnv, env, parallel_env, raw_env
 from .expert import FootballExpert
 from .observation import ownership_view
 from .team import ACADEMY_PREFIX, ACADEMY_TASKS, FootballTeamEnv, academy_scenario, task_name
 from .templates import HYPERPARAMETERS, hierarchy, node_hyperparameters, template
+from .vector import FootballParallelVectorEnv, FootballVectorEnv, parallel_vector_env
 
 __all__ = [
-    "ACTIONS", "DIFFICULTIES", "HYPERPARAMETERS", "BuiltinAI", "FootballExpert", "FootballGame",
-    "FootballParallelEnv", "FootballTeamEnv", "Scenario", "env", "env_id", "parallel_env", "raw_env",
-    "scenario_names",
+    "ACTIONS", "DIFFICULTIES", "HYPERPARAMETERS", "BuiltinAI", "FootballExpert", "FootballGame", "FootballGames",
+    "FootballParallelEnv", "FootballParallelVectorEnv", "FootballTeamEnv", "FootballVectorEnv", "Scenario", "env",
+    "env_id", "parallel_env", "parallel_vector_env", "raw_env", "scenario_names",
 ]  # fmt: skip
 
 # The game's version: it changes whenever its dynamics do, so that runs of two games are never ranked together.
@@ -91,7 +96,12 @@ WORLD = World(
 
 for _task, _kwargs in _KWARGS.items():
     if env_id(_task) not in gym.registry:
-        gym.register(id=env_id(_task), entry_point="ot_bench.envs.football.team:FootballTeamEnv", kwargs=_kwargs)
+        gym.register(
+            id=env_id(_task),
+            entry_point="ot_bench.envs.football.team:FootballTeamEnv",
+            vector_entry_point="ot_bench.envs.football.vector:FootballVectorEnv",
+            kwargs=_kwargs,
+        )
 if PETTINGZOO_ID not in pettingzoo.parallel_registry:
     pettingzoo.register("parallel", PETTINGZOO_ID, "ot_bench.envs.football.env:parallel_env")
     pettingzoo.register("aec", PETTINGZOO_ID, "ot_bench.envs.football.env:env")

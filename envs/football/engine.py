@@ -1038,10 +1038,10 @@ class _Row:
         self.name = name
 
     def __get__(self, game: FootballGame, owner: type) -> np.ndarray:
-        return getattr(game.games, self.name)[0]
+        return getattr(game.games, self.name)[game.index]
 
     def __set__(self, game: FootballGame, value: Any) -> None:
-        getattr(game.games, self.name)[0] = value
+        getattr(game.games, self.name)[game.index] = value
 
 
 class _Scalar(_Row):
@@ -1051,15 +1051,17 @@ class _Scalar(_Row):
         self.kind = kind
 
     def __get__(self, game: FootballGame, owner: type) -> Any:
-        return self.kind(getattr(game.games, self.name)[0])
+        return self.kind(getattr(game.games, self.name)[game.index])
 
 
 class FootballGame:
     """One football match (or scenario) on pymunk: :meth:`reset`, then :meth:`step` with one action per player.
 
-    It is game 0 of a :class:`FootballGames` of one game (``self.games``): the
-    same rules, arrays and random numbers as each game of a batch.  Its state
-    reads as one game's: ``position`` is ``(n, 2)``, ``owner`` an int.
+    It is a game of a :class:`FootballGames` (``self.games``, game ``self.index``;
+    by default a batch of this one game): the same rules, arrays and random
+    numbers as each game of a batch.  Its state reads as one game's:
+    ``position`` is ``(n, 2)``, ``owner`` an int.  A game of a larger batch is
+    a view of it (to read, or to draw); the batch steps it.
     """
 
     position, velocity, facing, direction, sprinting, dribbling = _Row(), _Row(), _Row(), _Row(), _Row(), _Row()
@@ -1068,17 +1070,25 @@ class FootballGame:
     set_piece_taker, set_piece_timer, first_kickoff_team, starting_team = _Scalar(), _Scalar(), _Scalar(), _Scalar()
     steps, done = _Scalar(), _Scalar(bool)
 
-    def __init__(self, scenario: Scenario | str = "full_game", games: FootballGames | None = None) -> None:
-        if games is not None and games.n_games != 1:
-            raise ValueError(f"a FootballGame is a batch of one game; got {games.n_games} games")
+    def __init__(
+        self, scenario: Scenario | str = "full_game", games: FootballGames | None = None, index: int = 0
+    ) -> None:
         self.games = FootballGames(scenario) if games is None else games
+        if not 0 <= index < self.games.n_games:
+            raise ValueError(f"game {index} is not one of the batch's {self.games.n_games} games")
+        self.index = index
         for name in (
             "scenario", "n_left", "n_right", "n", "team", "sign", "roles", "is_keeper", "team_players", "team_slices",
             "start_frame", "extra_pass_noise", "extra_shot_noise",
         ):  # fmt: skip
             setattr(self, name, getattr(self.games, name))
 
+    def _alone(self) -> None:
+        if self.games.n_games != 1:
+            raise RuntimeError(f"game {self.index} is one of {self.games.n_games}: reset and step the batch")
+
     def reset(self, seed: int | None = None) -> None:
+        self._alone()
         self.games.reset([0], [seed])
 
     @property
@@ -1087,14 +1097,15 @@ class FootballGame:
 
     def active_player(self, team: int) -> int:
         """GRF's active player: the team's ball carrier, else its player nearest to the ball."""
-        return int(self.games.active_players(team)[0])
+        return int(self.games.active_players(team)[self.index])
 
     def sticky_actions(self) -> np.ndarray:
         """GRF's sticky vector per player: the eight directions one-hot, then sprint, dribble."""
-        return self.games.sticky_actions()[0]
+        return self.games.sticky_actions()[self.index]
 
     def step(self, actions: np.ndarray) -> Events:
         """Play one step (0.1 s) with ``actions[i]`` (0..18) for player ``i``; the caller checks the ids."""
+        self._alone()
         if self.done:
             raise RuntimeError("the game is over; call reset()")
         return self.games.step(np.asarray(actions)[None]).of(0)
@@ -1106,4 +1117,4 @@ class FootballGame:
 
     def _gain(self, player: int, events: Events | None = None) -> None:
         """Give ``player`` the ball."""
-        self.games._gain(np.array([0]), np.array([player]), None)
+        self.games._gain(np.array([self.index]), np.array([player]), None)

@@ -112,10 +112,73 @@ from pettingzoo.utils import OrderEnforcingWrapper, parallel_to_aec
 
 from ot_bench.validation import InvalidActionError, check_render_mode, is_action_id
 
-from .engine import ACTIONS, LEFT, RIGHT
+from .engine import ACTIONS, LEFT, RIGHT, StepEvents
 from .match import TEAM_NAMES, Match
-from .observation import Observer, observation_space
+from .observation import Observer, observation_space, raw_row
 from .render import rgb_frame
+
+
+class AgentsPlay:
+    """The PettingZoo env's game for ``n_games`` games at once: the match, the agents, their observations and the
+    ends (arrays with the games first).  The arguments are :class:`FootballParallelEnv`'s."""
+
+    def __init__(
+        self,
+        n_games: int = 1,
+        difficulty: float | str = "easy",
+        scenario: str = "full_game",
+        left_players: int = 11,
+        right_players: int = 0,
+        observation_type: str = "simple115",
+        rewards: str = "scoring",
+        max_cycles: int | None = None,
+        teammate_difficulty: float | str = 1.0,
+    ) -> None:
+        self.match = Match(
+            scenario, difficulty, (left_players, right_players), rewards, teammate_difficulty, n_games=n_games
+        )
+        self.games = self.match.games
+        self.max_cycles = self.games.scenario.steps if max_cycles is None else int(max_cycles)
+        if self.max_cycles < 1:
+            raise ValueError(f"max_cycles must be at least 1, got {max_cycles}")
+        self.raw = observation_type == "raw"
+        self.observers = tuple(Observer(self.games, team, observation_type) for team in (LEFT, RIGHT))
+        self.team_agents = tuple(
+            [f"{TEAM_NAMES[team]}_{i}" for i in range(count)]
+            for team, count in enumerate((left_players, right_players))
+        )
+        self.possible_agents = self.team_agents[LEFT] + self.team_agents[RIGHT]
+        sizes = (self.games.n_left, self.games.n_right)
+        self.observation_spaces = {
+            agent: observation_space(observation_type, sizes[team], sizes[1 - team])
+            for team in (LEFT, RIGHT)
+            for agent in self.team_agents[team]
+        }
+        self.action_spaces = {agent: spaces.Discrete(len(ACTIONS)) for agent in self.possible_agents}
+
+    def observations(self) -> dict[str, Any]:
+        """Every agent's observations, an array (or for ``raw`` a dict of arrays) with the games first."""
+        observations: dict[str, Any] = {}
+        for team in (LEFT, RIGHT):
+            names, observer = self.team_agents[team], self.observers[team]
+            if not names:
+                continue
+            indices = self.match.controlled_players_all(team) - self.games.team_slices[team].start
+            if self.raw:
+                observations.update({agent: observer.raw_all(indices[:, i]) for i, agent in enumerate(names)})
+            else:
+                vectors = observer.for_players_all(indices)
+                observations.update({agent: vectors[:, i] for i, agent in enumerate(names)})
+        return observations
+
+    def play(
+        self, left: np.ndarray, right: np.ndarray, playing: np.ndarray | None = None
+    ) -> tuple[StepEvents, np.ndarray, np.ndarray, np.ndarray]:
+        """One step of every game (of those ``playing``) with each team's ``(games, agents)`` actions (checked): the
+        events, the teams' rewards ``(games, 2)``, which games ended and which were cut at ``max_cycles``."""
+        events, rewards = self.match.step_games(left, right, playing)
+        over = self.games.done.copy()
+        return events, rewards, over, ~over & (self.games.steps >= self.max_cycles)
 
 
 class FootballParallelEnv(ParallelEnv):
@@ -136,27 +199,16 @@ class FootballParallelEnv(ParallelEnv):
         teammate_difficulty: float | str = 1.0,
     ) -> None:
         check_render_mode(render_mode, self.metadata)
-        self.match = Match(scenario, difficulty, (left_players, right_players), rewards, teammate_difficulty)
-        self.game = self.match.game
+        self.play = AgentsPlay(
+            1, difficulty, scenario, left_players, right_players, observation_type, rewards, max_cycles,
+            teammate_difficulty,
+        )  # fmt: skip
+        self.match, self.game = self.play.match, self.play.match.game
         self.render_mode = render_mode
-        self.max_cycles = self.game.scenario.steps if max_cycles is None else int(max_cycles)
-        if self.max_cycles < 1:
-            raise ValueError(f"max_cycles must be at least 1, got {max_cycles}")
-        self.observers = tuple(Observer(self.game, team, observation_type) for team in (LEFT, RIGHT))
-        self.team_agents = tuple(
-            [f"{TEAM_NAMES[team]}_{i}" for i in range(count)]
-            for team, count in enumerate((left_players, right_players))
-        )
-        self.possible_agents = self.team_agents[LEFT] + self.team_agents[RIGHT]
+        self.max_cycles = self.play.max_cycles
+        self.team_agents, self.possible_agents = self.play.team_agents, self.play.possible_agents
+        self.observation_spaces, self.action_spaces = self.play.observation_spaces, self.play.action_spaces
         self.agents: list[str] = []
-        sizes = (self.game.n_left, self.game.n_right)
-        self.observation_spaces = {
-            agent: observation_space(observation_type, sizes[team], sizes[1 - team])
-            for team in (LEFT, RIGHT)
-            for agent in self.team_agents[team]
-        }
-        self.action_spaces = {agent: spaces.Discrete(len(ACTIONS)) for agent in self.possible_agents}
-        self._no_action = np.zeros(0, dtype=np.int64)
 
     def observation_space(self, agent: str) -> spaces.Space:
         return self.observation_spaces[agent]
@@ -185,32 +237,23 @@ class FootballParallelEnv(ParallelEnv):
                     f"no action for agent {missing[0]!r}; every live agent needs an action in 0..{len(ACTIONS) - 1}"
                 )
             given = np.array([_action_id(actions[agent], agent) for agent in names], dtype=np.int64)
-            per_team.append(self.match.check_actions(team, given, names) if names else self._no_action)
-        events, team_rewards = self.match.step(*per_team)
-        game_over = self.game.done
-        truncated = not game_over and self.game.steps >= self.max_cycles
-        rewards = {agent: float(team_rewards[team]) for team in (LEFT, RIGHT) for agent in self.team_agents[team]}
+            per_team.append((self.match.check_actions(team, given, names) if names else given)[None])
+        events, team_rewards, over, cut = self.play.play(*per_team)
+        game_over, truncated = bool(over[0]), bool(cut[0])
+        rewards = {agent: float(team_rewards[0, team]) for team in (LEFT, RIGHT) for agent in self.team_agents[team]}
         observations = self._observations()
         terminations = dict.fromkeys(self.agents, game_over)
         truncations = dict.fromkeys(self.agents, truncated)
-        score = self.game.score.tolist()
-        infos = {agent: {"score": score, "goal": events.goal, "game_mode": self.game.mode} for agent in self.agents}
+        score, goal, mode = self.game.score.tolist(), int(events.goal[0]), self.game.mode
+        infos = {agent: {"score": score, "goal": goal, "game_mode": mode} for agent in self.agents}
         if game_over or truncated:
             self.agents = []
         return observations, rewards, terminations, truncations, infos
 
     def _observations(self) -> dict[str, Any]:
-        observations: dict[str, Any] = {}
-        for team in (LEFT, RIGHT):
-            names, observer = self.team_agents[team], self.observers[team]
-            if not names:
-                continue
-            indices = self.match.controlled_players(team) - self.game.team_players[team][0]
-            if observer.kind == "raw":
-                observations.update({agent: observer.raw(int(i)) for agent, i in zip(names, indices, strict=True)})
-            else:
-                observations.update(zip(names, observer.for_players(indices), strict=True))
-        return observations
+        if self.play.raw:
+            return {agent: raw_row(value, 0) for agent, value in self.play.observations().items()}
+        return {agent: value[0] for agent, value in self.play.observations().items()}
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":

@@ -1,0 +1,193 @@
+"""The vector forms give the single envs' transitions, game for game, and refuse bad input."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils import seeding
+
+from ot_bench.envs.football import (
+    FootballGames,
+    FootballParallelVectorEnv,
+    FootballTeamEnv,
+    FootballVectorEnv,
+    parallel_env,
+    parallel_vector_env,
+)
+from ot_bench.envs.football.observation import raw_row
+from ot_bench.validation import InvalidActionError
+
+
+def _same(observation, expected) -> bool:
+    if isinstance(expected, dict):
+        return all(np.array_equal(np.asarray(observation[key]), np.asarray(value)) for key, value in expected.items())
+    return np.array_equal(observation, expected)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "steps"),
+    [
+        ({"difficulty": "easy"}, 3100),  # a whole game, its autoreset and the next game's start
+        ({"difficulty": "hard", "task": "attack", "rewards": "scoring,checkpoints"}, 1500),
+        ({"difficulty": 0.3, "scenario": "academy_3_vs_1_with_keeper", "control": "player"}, 1500),
+        ({"difficulty": "medium", "scenario": "academy_counterattack_easy", "observation_type": "raw"}, 800),
+        ({"difficulty": "easy", "task": "attack", "observation_type": "ownership", "teammate_difficulty": "easy"}, 800),
+    ],
+)
+def test_same_transitions_as_the_single_env_for_the_same_seeds(kwargs, steps):
+    n = 3
+    vector = FootballVectorEnv(n, **kwargs)
+    singles = [FootballTeamEnv(**kwargs) for _ in range(n)]
+    raw = kwargs.get("observation_type") == "raw"
+    observations, info = vector.reset(seed=100)
+    for i, env in enumerate(singles):
+        expected, single_info = env.reset(seed=100 + i)
+        assert _same(raw_row(observations, i) if raw else observations[i], expected)
+        assert tuple(info["score"][i]) == single_info["score"]
+    rng = np.random.default_rng(0)
+    ended, episodes, goals = [False] * n, 0, 0
+    for _ in range(steps):
+        actions = rng.integers(0, 19, vector.action_space.shape)
+        observations, rewards, terminated, truncated, info = vector.step(actions)
+        for i, env in enumerate(singles):
+            # next-step autoreset: the step after an episode's end resets the game
+            if ended[i]:
+                expected, single_info = env.reset()
+                reward, done, cut = 0.0, False, False
+            else:
+                expected, reward, done, cut, single_info = env.step(actions[i])
+                assert info["_goal"][i] and info["goal"][i] == single_info["goal"]
+                goals += single_info["goal"] >= 0
+            assert _same(raw_row(observations, i) if raw else observations[i], expected)
+            assert (rewards[i], terminated[i], truncated[i]) == (reward, done, cut)
+            assert tuple(info["score"][i]) == single_info["score"]
+            assert info["goal_difference"][i] == single_info["goal_difference"]
+            assert info["_is_success"][i] == done and (not done or info["is_success"][i] == single_info["is_success"])
+            ended[i] = done or cut
+            episodes += ended[i]
+    assert episodes >= n and goals >= 1
+
+
+def test_the_pettingzoo_form_gives_the_parallel_envs_transitions_and_restarts_each_game():
+    n, kwargs = 3, {"left_players": 2, "right_players": 1, "rewards": "scoring,checkpoints", "max_cycles": 250}
+    vector = parallel_vector_env(n, **kwargs)
+    singles = [parallel_env(**kwargs) for _ in range(n)]
+    observations, _ = vector.reset(seed=7)
+    for i, env in enumerate(singles):
+        expected, _ = env.reset(seed=7 + i)
+        assert all(np.array_equal(observations[agent][i], expected[agent]) for agent in env.agents)
+    seeds = [seeding.np_random(7 + i)[0] for i in range(n)]  # each game's next seeds, as a single env's np_random
+    rng = np.random.default_rng(1)
+    restarts = 0
+    for _ in range(900):
+        actions = {agent: rng.integers(0, 19, n) for agent in vector.agents}
+        observations, rewards, terminations, truncations, infos = vector.step(actions)
+        for i, env in enumerate(singles):
+            if not env.agents:  # that game restarts from its next seed
+                expected, _ = env.reset(seed=int(seeds[i].integers(2**31)))
+                reward, done, cut, info = dict.fromkeys(expected, 0.0), False, False, None
+                restarts += 1
+            else:
+                expected, reward, done_by, cut_by, info_by = env.step({a: int(actions[a][i]) for a in env.agents})
+                done, cut, info = done_by["left_0"], cut_by["left_0"], info_by["left_0"]
+            for agent in vector.agents:
+                assert np.array_equal(observations[agent][i], expected[agent])
+                assert rewards[agent][i] == reward[agent]
+                assert (terminations[agent][i], truncations[agent][i]) == (done, cut)
+            if info is not None:
+                assert infos["left_0"]["score"][i].tolist() == info["score"]
+                assert infos["left_0"]["goal"][i] == info["goal"]
+    assert restarts >= n
+
+
+def test_a_game_plays_the_same_alone_and_among_many_and_the_idle_ones_stay_as_they_are():
+    games = FootballGames("academy_counterattack_hard", 5)
+    lone = FootballGames("academy_counterattack_hard", 1)
+    games.reset(range(5), [10, 11, 12, 13, 14])
+    lone.reset([0], [12])
+    rng = np.random.default_rng(3)
+    for step in range(300):
+        actions = rng.integers(0, 19, (5, games.n))
+        playing = ~games.done
+        playing[0] &= step % 3 != 0  # game 0 sits out every third step
+        state = ("position", "velocity", "facing", "direction", "tired", "ball", "ball_velocity", "owner", "steps")
+        before = [getattr(games, name)[0].copy() for name in state]
+        events = games.step(actions, playing)
+        if not playing[0]:
+            assert all(np.array_equal(getattr(games, name)[0], was) for name, was in zip(state, before, strict=True))
+            assert events.kicker[0] == -1
+        if playing[2]:
+            lone_events = lone.step(actions[2:3])
+            assert np.array_equal(games.position[2], lone.position[0])
+            assert np.array_equal(games.ball[2], lone.ball[0]) and games.owner[2] == lone.owner[0]
+            assert events.of(2) == lone_events.of(0)
+        for game in np.flatnonzero(games.done):
+            games.reset([game], [100 + step])
+            if game == 2:
+                lone.reset([0], [100 + step])
+    pair = FootballGames("academy_empty_goal", 2)
+    pair.reset([0, 1], [0, 1])
+    pair.done[1] = True
+    with pytest.raises(RuntimeError, match="game 1 is over"):
+        pair.step(np.zeros((2, pair.n), dtype=np.int64))
+
+
+def test_make_vec_seeds_and_partial_resets():
+    vector = gym.make_vec("ot_bench/FootballAcademy-EmptyGoal-v1", num_envs=3, vectorization_mode="vector_entry_point")
+    assert isinstance(vector.unwrapped, FootballVectorEnv)
+    assert vector.unwrapped.task_name == "academy-empty-goal"
+    observations, _ = vector.reset(seed=[5, 9, 5])
+    assert observations in vector.observation_space
+    played = np.stack([vector.step(np.full((3, 2), 5))[0] for _ in range(30)])  # both players run at the goal
+    assert np.array_equal(played[:, 0], played[:, 2]) and not np.array_equal(played[:, 0], played[:, 1])
+    again, _ = vector.reset(seed=[5, 9, 5], options={"reset_mask": np.array([True, False, False])})
+    assert np.array_equal(again[0], observations[0]) and np.array_equal(again[2], played[-1, 2])
+    with pytest.raises(ValueError, match="list of 3 seeds"):
+        vector.reset(seed=[1, 2])
+    with pytest.raises(ValueError, match="reset_mask"):
+        vector.reset(options={"reset_mask": [1, 0, 1]})
+    make = gym.make_vec("ot_bench/FootballTeam-Hard-Attack-v1", num_envs=2, vectorization_mode="vector_entry_point")
+    assert make.unwrapped.task_name == "hard-attack" and make.action_space.shape == (2, 11)
+
+
+@pytest.mark.parametrize(
+    ("bad", "message"),
+    [
+        (np.zeros((2, 10), dtype=np.int64), r"shape \(2, 11\)"),
+        (np.zeros((2, 11)), r"integer array"),
+        (np.full((2, 11), 19), r"game 0, player 0 \(GK\): action 19 is not an action id; valid ids are 0 to 18"),
+        (np.array([[0] * 11, [0, 0, 0, -1, 0, 0, 0, 0, 0, 0, 0]]), r"game 1, player 3 \(LB\): action -1"),
+    ],
+)
+def test_bad_actions_are_refused_naming_the_game_and_player(bad, message):
+    vector = FootballVectorEnv(2)
+    vector.reset(seed=0)
+    with pytest.raises(InvalidActionError, match=message):
+        vector.step(bad)
+
+
+def test_bad_input_to_the_pettingzoo_form_and_before_reset_is_refused():
+    vector = FootballParallelVectorEnv(2, left_players=1, right_players=1)
+    with pytest.raises(RuntimeError, match="reset"):
+        vector.step({"left_0": np.zeros(2, dtype=int), "right_0": np.zeros(2, dtype=int)})
+    vector.reset(seed=0)
+    with pytest.raises(InvalidActionError, match="no actions for agent 'right_0'"):
+        vector.step({"left_0": np.zeros(2, dtype=int)})
+    with pytest.raises(InvalidActionError, match=r"game 1, right_0: action 25"):
+        vector.step({"left_0": np.zeros(2, dtype=int), "right_0": np.array([0, 25])})
+    with pytest.raises(RuntimeError, match="reset"):
+        FootballVectorEnv(2).step(np.zeros((2, 11), dtype=int))
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="num_envs must be a whole number of games"):
+            FootballVectorEnv(bad)
+
+
+def test_same_seed_same_batch_trajectory():
+    actions = np.random.default_rng(2).integers(0, 19, (400, 4, 11))
+    runs = []
+    for _ in range(2):
+        vector = FootballVectorEnv(4, "medium", task="attack")
+        trace = [vector.reset(seed=3)[0]]
+        for a in actions:
+            trace.extend(vector.step(a)[:4])
+        runs.append(trace)
+    assert all(np.array_equal(x, y) for x, y in zip(*runs, strict=True))
