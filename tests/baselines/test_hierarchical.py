@@ -73,7 +73,7 @@ def test_loading_refuses_another_learners_checkpoint(tmp_path):
 
 
 def test_once_every_level_is_learned_the_levels_keep_learning_in_turn_and_resume_exactly(tmp_path):
-    config = {**FAST, "level_steps": 1_000, "promote_at": 1.01}  # levels learn 1000 steps each; never solved
+    config = {**FAST, "level_steps": 1_000, "promote_at": 1.01, "refine_in": "levels"}  # 1000 steps each; never solved
     whole = make_learner("ours", "craft/make-stick", config, seed=2).learn(6_000)
     tasks = [point["task"] for point in whole.curve]
     assert whole.learned == ["make-stick", "get-wood"] and not whole.solved
@@ -112,7 +112,7 @@ def test_n_envs_keeps_the_replay_ratio_and_counts_every_world_s_steps():
 
 
 def test_refining_with_children_puts_the_learned_levels_in_their_templates_place():
-    config = {**FAST, "level_steps": 600, "promote_at": 0.99, "refine_with_children": True}  # learned, not solved
+    config = {**FAST, "level_steps": 600, "promote_at": 0.99, "refine_in": "levels", "refine_with_children": True}
     learner = make_learner("ours", "craft/make-stick", config, seed=0).learn(6_000)
     (level, top), _ = learner.order
     assert learner.learned == ["make-stick", "get-wood"] and f"train{COMPOSED}/make-stick" in learner._envs
