@@ -1,9 +1,12 @@
 """MiniGrid DoorKey: ours (option templates, top-down) beside unmodified stable-baselines3 PPO and DQN.
 
     pip install minigrid stable-baselines3              # (the world itself is installed by the script where it is not)
-    python bench/minigrid_doorkey.py                    # doorkey-16x16, 5 seeds of each method
+    python bench/minigrid_doorkey.py                    # doorkey-16x16, 5 seeds of each method, 300k steps each
+    python bench/minigrid_doorkey.py --methods dqn --peer-budget 200000   # one method, another budget
     python bench/minigrid_doorkey.py --task doorkey-8x8 --budget 200000
     python bench/minigrid_doorkey.py --report           # the figures of the finished runs only
+
+On one core each run takes 7-12 minutes (16x16; ours stops once solved).
 
 What it measures: the environment steps each method takes to reach 0.9 success
 on the world's evaluation protocol (30 episodes on the first 30 of
@@ -65,7 +68,7 @@ def arguments(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
     parser.add_argument("--budget", type=int, default=300_000, help="environment steps for ours (300k)")
-    parser.add_argument("--peer-budget", type=int, default=200_000, help="environment steps for PPO and DQN (200k)")
+    parser.add_argument("--peer-budget", type=int, default=300_000, help="steps for PPO and DQN (300k, as ours)")
     parser.add_argument("--out", type=Path, default=Path("runs/bench/minigrid"))
     parser.add_argument("--report", action="store_true", help="print the figures of the finished runs, train none")
     parser.add_argument("--peer", choices=("ppo", "dqn"), help=argparse.SUPPRESS)  # one peer run, in its process
