@@ -165,10 +165,11 @@ class BuiltinAI:
             self._team = _Team(games, self.team)
             if self._noise is None:
                 size = self._team.size
-                self._noise = NoiseStreams(
-                    self.n_games,
-                    lambda generator, steps: (generator.random((steps, size)), generator.integers(1, 9, (steps, size))),
-                )
+
+                def draw(generator: np.random.Generator, steps: int) -> tuple[np.ndarray, np.ndarray]:
+                    return generator.random((steps, size)), generator.integers(1, 9, (steps, size), dtype=np.int8)
+
+                self._noise = NoiseStreams(self.n_games, draw)
                 self._noise.seed(range(self.n_games), self._seeds)
         return self._team
 

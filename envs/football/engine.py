@@ -217,7 +217,7 @@ class StepEvents:
         return Events(possession_change=bool(self.possession_change[game]), kicks=kicks, **values)
 
 
-NOISE_BLOCK = 64  # steps of random numbers a game draws from its generator at a time
+NOISE_BLOCK = 16  # steps of random numbers a game draws from its generator at a time
 
 
 class NoiseStreams:
@@ -445,9 +445,13 @@ class FootballGames:
         ball_shape.filter = pymunk.ShapeFilter(categories=_BALL_CATEGORY, mask=_POST_CATEGORY)
         ball_shape.elasticity = _PHYSICS["post_elasticity"]
         space.add(ball_body, ball_shape)
+        # The posts stand still on a kinematic body: to the ball it is a static one, and a space without static
+        # shapes leaves out the static index (a third of the space's memory).
+        posts = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        space.add(posts)
         for x in (-HALF_LENGTH, HALF_LENGTH):
             for y in (-GOAL_HALF_WIDTH, GOAL_HALF_WIDTH):
-                post = pymunk.Circle(space.static_body, _PHYSICS["post_radius"], (x, y))
+                post = pymunk.Circle(posts, _PHYSICS["post_radius"], (x, y))
                 post.filter = pymunk.ShapeFilter(categories=_POST_CATEGORY, mask=_BALL_CATEGORY)
                 post.elasticity = _PHYSICS["post_elasticity"]
                 space.add(post)

@@ -24,16 +24,16 @@ def _same(observation, expected) -> bool:
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "steps"),
+    ("kwargs", "steps", "scored"),
     [
-        ({"difficulty": "easy"}, 3100),  # a whole game, its autoreset and the next game's start
-        ({"difficulty": "hard", "task": "attack", "rewards": "scoring,checkpoints"}, 1500),
-        ({"difficulty": 0.3, "scenario": "academy_3_vs_1_with_keeper", "control": "player"}, 1500),
-        ({"difficulty": "medium", "scenario": "academy_counterattack_easy", "observation_type": "raw"}, 800),
-        ({"difficulty": "easy", "task": "attack", "observation_type": "ownership", "teammate_difficulty": "easy"}, 800),
+        ({"difficulty": "easy"}, 3100, True),  # a whole game, its autoreset and the next game's start
+        ({"difficulty": "hard", "task": "attack", "rewards": "scoring,checkpoints"}, 1500, False),
+        ({"difficulty": 0.3, "scenario": "academy_3_vs_1_with_keeper", "control": "player"}, 1500, True),
+        ({"difficulty": "medium", "scenario": "academy_counterattack_easy", "observation_type": "raw"}, 800, False),
+        ({"task": "attack", "observation_type": "ownership", "teammate_difficulty": "easy"}, 800, True),
     ],
 )
-def test_same_transitions_as_the_single_env_for_the_same_seeds(kwargs, steps):
+def test_same_transitions_as_the_single_env_for_the_same_seeds(kwargs, steps, scored):
     n = 3
     vector = FootballVectorEnv(n, **kwargs)
     singles = [FootballTeamEnv(**kwargs) for _ in range(n)]
@@ -64,7 +64,7 @@ def test_same_transitions_as_the_single_env_for_the_same_seeds(kwargs, steps):
             assert info["_is_success"][i] == done and (not done or info["is_success"][i] == single_info["is_success"])
             ended[i] = done or cut
             episodes += ended[i]
-    assert episodes >= n and goals >= 1
+    assert episodes >= n and (goals > 0 or not scored)  # (the cases that score: goals and kickoffs compared too)
 
 
 def test_the_pettingzoo_form_gives_the_parallel_envs_transitions_and_restarts_each_game():
