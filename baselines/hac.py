@@ -22,9 +22,9 @@ The three kinds of transition that make HAC learn in parallel at all levels:
 
 Rewards are -1 per attempt, 0 at the goal (which ends the value's future);
 the critics output ``-horizon * sigmoid(x)``, so values stay in HAC's
-``[-horizon, 0]``.  Each level has stable-baselines3's replay buffer of
-(state + goal, action) transitions, updated by ``gradient_steps`` DDPG steps
-after every episode.  Defaults: Levy et al. (2019) and their code;
+``[-horizon, 0]``.  Each level has a replay memory of (state + goal, action)
+transitions, sampled by its own generator, and learns by ``gradient_steps``
+DDPG steps after every episode (written out: :class:`Level`).  Defaults: Levy et al. (2019) and their code;
 values: ``configs/hac/stacking.toml``.
 """
 
@@ -36,94 +36,111 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
-from stable_baselines3.common.buffers import ReplayBuffer
-from torch import nn
 
 from ot_bench.evaluation import evaluate
 
 from . import checkpoint
+from .flatnet import Adam, Layers, activations, backward, flatten, gradient_views, linear_layers, mlp
 from .learner import Callback, SinglePolicyLearner
-
-
-def mlp(n_inputs: int, n_outputs: int, hidden: int) -> nn.Sequential:
-    return nn.Sequential(
-        nn.Linear(n_inputs, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
-        nn.ReLU(), nn.Linear(hidden, n_outputs),
-    )  # fmt: skip
+from .memory import TransitionMemory
 
 
 class Level:
-    """One level's actor, critic (bounded to [-horizon, 0]), their target copies, optimizers and memory."""
+    """One level's actor, critic (bounded to [-horizon, 0]), their target copies, optimizers and memory.
 
-    def __init__(self, n_state: int, n_goal: int, action_low: np.ndarray, action_high: np.ndarray, config: dict):
+    The DDPG update is written out (:mod:`.flatnet`): each network's parameters
+    in one flat tensor, the critic's and the actor's gradients by hand, Adam
+    on each, and a soft target update in one op a network.
+    """
+
+    def __init__(self, n_state: int, n_goal: int, action_low: np.ndarray, action_high: np.ndarray, config: dict,
+                 seed: int) -> None:  # fmt: skip
         self.low, self.high = action_low.astype(np.float32), action_high.astype(np.float32)
         self.centre, self.scale = (self.high + self.low) / 2, (self.high - self.low) / 2
-        n_in, n_action, hidden = n_state + n_goal, len(action_low), config["hidden"]
+        self.n_inputs, n_action, hidden = n_state + n_goal, len(action_low), config["hidden"]
         self.bound = float(config["horizon"])
-        self.actor, self.critic = mlp(n_in, n_action, hidden), mlp(n_in + n_action, 1, hidden)
-        self.actor_target, self.critic_target = mlp(n_in, n_action, hidden), mlp(n_in + n_action, 1, hidden)
-        self.actor_target.load_state_dict(self.actor.state_dict())
-        self.critic_target.load_state_dict(self.critic.state_dict())
-        learning_rates = config["actor_learning_rate"], config["critic_learning_rate"]
-        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=learning_rates[0], fused=True)
-        self.critic_optimizer = torch.optim.Adam(self.critic.parameters(), lr=learning_rates[1], fused=True)
+        n_in = self.n_inputs
+        self.actor, self.critic = mlp(n_in, n_action, hidden, 3), mlp(n_in + n_action, 1, hidden, 3)
+        self.actor_target, self.critic_target = mlp(n_in, n_action, hidden, 3), mlp(n_in + n_action, 1, hidden, 3)
+        self.actor_optimizer = Adam(flatten(self.actor), lr=config["actor_learning_rate"])
+        self.critic_optimizer = Adam(flatten(self.critic), lr=config["critic_learning_rate"])
+        self.targets = (
+            (flatten(self.actor_target), self.actor_optimizer.parameters),
+            (flatten(self.critic_target), self.critic_optimizer.parameters),
+        )
+        for target, online in self.targets:
+            target.copy_(online)
+        self.actor_layers, self.critic_layers = linear_layers(self.actor), linear_layers(self.critic)
+        self.actor_target_layers = linear_layers(self.actor_target)
+        self.critic_target_layers = linear_layers(self.critic_target)
+        self.actor_gradients = gradient_views(self.actor_optimizer.grad, self.actor_layers)
+        self.critic_gradients = gradient_views(self.critic_optimizer.grad, self.critic_layers)
         self._centre, self._scale = torch.as_tensor(self.centre), torch.as_tensor(self.scale)
-        pairs = ((self.actor, self.actor_target), (self.critic, self.critic_target))
-        self._online = [p for net, _ in pairs for p in net.parameters()]
-        self._targets = [t for _, target in pairs for t in target.parameters()]
-        self.memory = ReplayBuffer(
-            config["memory_size"], spaces.Box(-np.inf, np.inf, (n_in,), np.float32),
-            spaces.Box(self.low, self.high, dtype=np.float32), device="cpu", handle_timeout_termination=False,
-        )  # fmt: skip
+        self.memory = TransitionMemory(config["memory_size"], {
+            "observations": ((n_in,), np.float32), "actions": ((n_action,), np.float32),
+            "rewards": ((1,), np.float32), "next_observations": ((n_in,), np.float32), "dones": ((1,), np.float32),
+        })  # fmt: skip
+        self.rng = np.random.default_rng(seed)  # the memory's sampling
 
-    def policy(self, inputs: torch.Tensor, target: bool = False) -> torch.Tensor:
-        actor = self.actor_target if target else self.actor
-        return self._centre + self._scale * torch.tanh(actor(inputs))
+    def policy(self, layers: Layers, inputs: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor]:
+        """The actor's layer outputs, ``tanh(output)`` and its action, ``centre + scale * tanh(output)``."""
+        outputs = activations(layers, inputs)
+        squashed = torch.tanh(outputs[-1])
+        return outputs, squashed, squashed * self._scale + self._centre
 
-    def value(self, inputs: torch.Tensor, action: torch.Tensor, target: bool = False) -> torch.Tensor:
-        critic = self.critic_target if target else self.critic
-        return -self.bound * torch.sigmoid(critic(torch.cat([inputs, action], dim=1)))
+    def value(self, layers: Layers, inputs: torch.Tensor, action: torch.Tensor) -> tuple[list[torch.Tensor], ...]:
+        """The critic's layer outputs, ``sigmoid(output)`` and the value ``-horizon * sigmoid(output)``."""
+        outputs = activations(layers, torch.cat([inputs, action], dim=1))
+        squashed = torch.sigmoid(outputs[-1])
+        return outputs, squashed, squashed * -self.bound
 
     def act(self, state: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            inputs = torch.as_tensor(np.concatenate([state, goal]), dtype=torch.float32)[None]
-            return self.policy(inputs)[0].numpy()
+        inputs = torch.from_numpy(np.concatenate([state, goal]).astype(np.float32, copy=False))[None]
+        return self.policy(self.actor_layers, inputs)[2][0].numpy()
 
     def store(self, state, goal, action, reward: float, next_state, done: bool) -> None:
-        self.memory.add(
-            np.concatenate([state, goal])[None], np.concatenate([next_state, goal])[None], np.asarray(action)[None],
-            np.array([reward]), np.array([done]), [{}],
-        )  # fmt: skip
+        self.memory.add(np.concatenate([state, goal]), action, reward, np.concatenate([next_state, goal]), done)
 
     def update(self, steps: int, batch_size: int, gamma: float, tau: float) -> None:
         if self.memory.size() < batch_size:
             return
         for _ in range(steps):
-            batch = self.memory.sample(batch_size)
-            with torch.no_grad():
-                next_value = self.value(batch.next_observations, self.policy(batch.next_observations, True), True)
-                goal = batch.rewards + gamma * (1.0 - batch.dones) * next_value
-            critic_loss = nn.functional.mse_loss(self.value(batch.observations, batch.actions), goal)
-            self.critic_optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic_optimizer.step()
-            self.critic.requires_grad_(False)  # the actor's loss moves the actor only: no critic gradients to compute
-            actor_loss = -self.value(batch.observations, self.policy(batch.observations)).mean()
-            self.actor_optimizer.zero_grad()
-            actor_loss.backward()
-            self.actor_optimizer.step()
-            self.critic.requires_grad_(True)
-            with torch.no_grad():  # soft target updates, all parameters in one call
-                torch._foreach_lerp_(self._targets, self._online, tau)
+            self.step(self.memory.sample(batch_size, self.rng), gamma)
+            for target, online in self.targets:  # soft target updates
+                target.lerp_(online, tau)
+
+    def step(self, batch: tuple[torch.Tensor, ...], gamma: float) -> None:
+        """One DDPG step: the critic's (mean squared error to the bootstrapped goal), then the actor's, each Adam."""
+        observations, actions, rewards, next_observations, dones = batch
+        n = len(observations)
+        next_action = self.policy(self.actor_target_layers, next_observations)[2]
+        next_value = self.value(self.critic_target_layers, next_observations, next_action)[2]
+        goal = rewards + gamma * (1.0 - dones) * next_value
+        # the critic: d loss / d output = 2 (value - goal) / n * d value / d output, and that is value * (1 - sigmoid)
+        outputs, squashed, value = self.value(self.critic_layers, observations, actions)
+        upstream = (value - goal).mul_(2.0 / n).mul_(value * (1.0 - squashed))
+        backward(self.critic_layers, outputs, upstream, self.critic_gradients)
+        self.critic_optimizer.step()
+        # the actor, against the critic just stepped: loss -mean(value), back through the critic to the action
+        actor_outputs, tanh, action = self.policy(self.actor_layers, observations)
+        outputs, squashed, value = self.value(self.critic_layers, observations, action)
+        upstream = value.mul_(1.0 - squashed).mul_(-1.0 / n)
+        to_action = backward(self.critic_layers, outputs, upstream, None, to_inputs=True)[:, self.n_inputs :]
+        upstream = to_action.mul_(self._scale).mul_(1.0 - tanh * tanh)  # back through centre + scale * tanh
+        backward(self.actor_layers, actor_outputs, upstream, self.actor_gradients)
+        self.actor_optimizer.step()
 
     def state_dict(self) -> dict[str, Any]:
         networks = {name: getattr(self, name).state_dict() for name in _LEVEL_PARTS}
-        return {**networks, "memory": checkpoint.buffer_state(self.memory)}
+        return {**networks, "memory": self.memory.state_dict(), "rng": checkpoint.generator_state(self.rng)}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        if "rng" not in state:
+            raise ValueError("this checkpoint's HAC levels are an older ot-bench's (torch.optim): train the run again")
         for name in _LEVEL_PARTS:
             getattr(self, name).load_state_dict(state[name])
-        checkpoint.set_buffer_state(self.memory, state["memory"])
+        self.memory.load_state_dict(state["memory"])
+        checkpoint.set_generator_state(self.rng, state["rng"])
 
 
 _LEVEL_PARTS = ("actor", "critic", "actor_target", "critic_target", "actor_optimizer", "critic_optimizer")
@@ -155,13 +172,11 @@ class HAC(SinglePolicyLearner):
         if c["levels"] < 2:
             raise ValueError(f"hac needs at least 2 levels, got levels={c['levels']}")
         action = self.env.action_space
-        self.levels = [Level(n_state, n_subgoal, action.low, action.high, c)]
+        self.levels = [Level(n_state, n_subgoal, action.low, action.high, c, seed * 1_000 + 1)]
         for number in range(1, c["levels"]):
-            self.levels.append(
-                Level(
-                    n_state, n_goal if number == c["levels"] - 1 else n_subgoal, self.subgoal_low, self.subgoal_high, c
-                )
-            )
+            n_level_goal = n_goal if number == c["levels"] - 1 else n_subgoal
+            level = Level(n_state, n_level_goal, self.subgoal_low, self.subgoal_high, c, seed * 1_000 + 1 + number)
+            self.levels.append(level)
         self._observation: dict[str, np.ndarray] | None = None
         self._done = False
         self._plan: list[list[Any]] = []  # acting: per level, its current goal and the attempts it has left

@@ -10,15 +10,12 @@ terminal state), ``Q_target`` being a copy of the network refreshed every
 ``target_every`` steps (by default at every phase).
 
 Speed: the memory of an ordinary level is a block of preallocated arrays
-(:class:`TransitionMemory`) sampled by the level's own generator, and
+(:class:`~.memory.TransitionMemory`) sampled by the level's own generator, and
 :meth:`SMDPDQN.choose_many` makes the choices of many worlds in one forward
-pass.  The update is written out (:meth:`SMDPDQN.step`): the forward passes,
-the Huber loss's gradient back through the three layers, and Adam
-(:class:`Adam`) on the network's parameters held in one flat tensor.  For these
-small networks autograd's and ``torch.optim``'s bookkeeping cost as much as the
-arithmetic: the written-out step takes two thirds of the time of theirs, and
-``torch.optim`` alone takes 1-2 s at start-up to import torch's compiler.  A
-test holds the step to autograd's and ``torch.optim.Adam``'s.
+pass.  The update is written out (:meth:`SMDPDQN.step`, with :mod:`.flatnet`):
+the forward passes, the Huber loss's gradient back through the three layers,
+and Adam on the network's parameters held in one flat tensor; it takes two
+thirds of the time of autograd's and ``torch.optim``'s step.
 
 ``state_dict`` / ``load_state_dict`` hold all of a level's state (networks,
 optimizer, memory, generator, counters).
@@ -35,9 +32,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
-from torch import nn
 
 from . import checkpoint
+from .flatnet import Adam, activations, backward, flatten, gradient_views, linear_layers, mlp
+from .memory import TransitionMemory
 
 
 @dataclass(frozen=True)
@@ -66,128 +64,6 @@ class DQNConfig:
         return asdict(self)
 
 
-class TransitionMemory:
-    """A circular replay memory of SMDP transitions in preallocated arrays, sampled uniformly by a given generator.
-
-    Each transition is (features, action, reward, next features, terminated,
-    discount, next mask): what the double-DQN target needs.  The arrays are
-    numpy's (a row is written in a few microseconds); a sampled batch is handed
-    to torch without a copy.
-    """
-
-    def __init__(self, capacity: int, n_inputs: int, n_actions: int) -> None:
-        self.capacity, self.pos, self.full = capacity, 0, False
-        self.observations = np.zeros((capacity, n_inputs), dtype=np.float32)
-        self.next_observations = np.zeros((capacity, n_inputs), dtype=np.float32)
-        self.actions = np.zeros((capacity, 1), dtype=np.int64)
-        self.rewards = np.zeros((capacity, 1), dtype=np.float32)
-        self.dones = np.zeros((capacity, 1), dtype=np.float32)
-        self.discounts = np.zeros((capacity, 1), dtype=np.float32)
-        self.next_masks = np.ones((capacity, n_actions), dtype=bool)
-
-    def size(self) -> int:
-        return self.capacity if self.full else self.pos
-
-    def add(
-        self, features: np.ndarray, action: int, reward: float, next_features: np.ndarray, done: bool,
-        discount: float, next_mask: Any,
-    ) -> None:  # fmt: skip
-        i = self.pos
-        self.observations[i], self.next_observations[i] = features, next_features
-        self.actions[i, 0], self.rewards[i, 0], self.dones[i, 0], self.discounts[i, 0] = action, reward, done, discount
-        self.next_masks[i] = next_mask
-        self.pos = (i + 1) % self.capacity
-        self.full = self.full or self.pos == 0
-
-    def sample(self, batch_size: int, rng: np.random.Generator) -> tuple[torch.Tensor, ...]:
-        """(observations, actions, rewards, next observations, dones, discounts, next masks) of a uniform batch."""
-        rows = rng.integers(0, self.size(), size=batch_size)
-        return tuple(torch.from_numpy(getattr(self, name)[rows]) for name in _BATCH)
-
-    def state_dict(self) -> dict[str, Any]:
-        """The stored rows only (a memory still filling saves what it holds)."""
-        rows = self.size()
-        return {"arrays": {name: getattr(self, name)[:rows] for name in _BATCH}, "pos": self.pos, "full": self.full}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        for name, rows in state["arrays"].items():
-            getattr(self, name)[: len(rows)] = rows
-        self.pos, self.full = state["pos"], state["full"]
-
-
-_BATCH = ("observations", "actions", "rewards", "next_observations", "dones", "discounts", "next_masks")
-
-
-def q_network(n_inputs: int, n_actions: int, hidden: int) -> nn.Sequential:
-    return nn.Sequential(
-        nn.Linear(n_inputs, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(), nn.Linear(hidden, n_actions)
-    )
-
-
-def flatten(network: nn.Module) -> torch.Tensor:
-    """Moves ``network``'s parameters into one flat tensor, which it returns: they become views of it.
-
-    An optimizer step or a copy of the whole network is then one op.  The
-    parameters stop requiring gradients: the update computes its own.
-    """
-    flat = torch.cat([parameter.detach().reshape(-1) for parameter in network.parameters()])
-    start = 0
-    for parameter in network.parameters():
-        parameter.data = flat[start : start + parameter.numel()].view_as(parameter)
-        start += parameter.numel()
-    network.requires_grad_(False)
-    return flat
-
-
-def _layers(network: nn.Sequential) -> list[tuple[torch.Tensor, torch.Tensor]]:
-    return [(layer.weight, layer.bias) for layer in network if isinstance(layer, nn.Linear)]
-
-
-def activations(layers: list[tuple[torch.Tensor, torch.Tensor]], inputs: torch.Tensor) -> list[torch.Tensor]:
-    """Each layer's output for ``inputs`` (ReLU after all but the last): the values are the last."""
-    outputs = [inputs]
-    for i, (weight, bias) in enumerate(layers):
-        output = torch.addmm(bias, outputs[-1], weight.T)
-        outputs.append(output.relu_() if i < len(layers) - 1 else output)
-    return outputs
-
-
-class Adam:
-    """``torch.optim.Adam``'s update (no weight decay, no AMSGrad) of one flat tensor of parameters.
-
-    ``grad`` is the tensor to write the gradient into; :meth:`step` applies it.
-    """
-
-    def __init__(self, parameters: torch.Tensor, lr: float, betas: tuple[float, float] = (0.9, 0.999),
-                 eps: float = 1e-8) -> None:  # fmt: skip
-        self.parameters, self.lr, self.betas, self.eps = parameters, lr, betas, eps
-        self.grad = torch.zeros_like(parameters)
-        self.first, self.second = torch.zeros_like(parameters), torch.zeros_like(parameters)
-        self.denominator = torch.zeros_like(parameters)
-        self.steps = 0
-
-    def step(self) -> None:
-        (beta1, beta2), self.steps = self.betas, self.steps + 1
-        self.first.lerp_(self.grad, 1 - beta1)
-        self.second.mul_(beta2).addcmul_(self.grad, self.grad, value=1 - beta2)
-        # numpy's square root: torch's takes 10x as long where the moments are zero or subnormal (unused inputs)
-        np.sqrt(self.second.numpy(), out=self.denominator.numpy())
-        self.denominator.div_((1 - beta2**self.steps) ** 0.5).add_(self.eps)
-        self.parameters.addcdiv_(self.first, self.denominator, value=-self.lr / (1 - beta1**self.steps))
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"first": self.first, "second": self.second, "steps": self.steps}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        if "first" not in state:
-            raise ValueError(
-                "this checkpoint's optimizer state is torch.optim's, from an older ot-bench: train the run again"
-            )
-        self.first.copy_(state["first"])
-        self.second.copy_(state["second"])
-        self.steps = state["steps"]
-
-
 class SMDPDQN:
     """One level's learner: ``choose_many`` to act (exploring, or as evaluated), ``observe`` each transition,
     ``greedy`` for the best action."""
@@ -211,7 +87,7 @@ class SMDPDQN:
         self.rng = np.random.default_rng(seed)
         torch.manual_seed(seed)
         n_inputs = self.features(observation_space.sample()).size
-        self.q = q_network(n_inputs, n_actions, config.hidden)
+        self.q = mlp(n_inputs, n_actions, config.hidden, 2)
         self.optimizer = Adam(flatten(self.q), lr=config.learning_rate)
         self.hindsight = hindsight is not None
         if hindsight is not None:
@@ -225,14 +101,16 @@ class SMDPDQN:
                 device="cpu", handle_timeout_termination=True, **arguments,
             )  # fmt: skip
         else:
-            self.memory = TransitionMemory(config.memory_size, n_inputs, n_actions)
-        self.target = q_network(n_inputs, n_actions, config.hidden)
+            self.memory = TransitionMemory(config.memory_size, {
+                "observations": ((n_inputs,), np.float32), "actions": ((1,), np.int64),
+                "rewards": ((1,), np.float32), "next_observations": ((n_inputs,), np.float32),
+                "dones": ((1,), np.float32), "discounts": ((1,), np.float32), "next_masks": ((n_actions,), bool),
+            })  # fmt: skip
+        self.target = mlp(n_inputs, n_actions, config.hidden, 2)
         self.target_parameters = flatten(self.target)
         self.target_parameters.copy_(self.optimizer.parameters)
-        self.layers, self.target_layers = _layers(self.q), _layers(self.target)
-        # the gradient of each layer's weight and bias: views of the optimizer's flat gradient, in the layers' order
-        grad = self.optimizer.grad
-        self.gradients = [(self._view(grad, weight), self._view(grad, bias)) for weight, bias in self.layers]
+        self.layers, self.target_layers = linear_layers(self.q), linear_layers(self.target)
+        self.gradients = gradient_views(self.optimizer.grad, self.layers)
         self.episodes = 0
         self.recent: deque[bool] = deque(maxlen=config.train_window)  # the last training episodes' successes
         self.steps = 0  # primitive steps observed
@@ -356,18 +234,8 @@ class SMDPDQN:
         # d loss / d value: smooth_l1_loss's gradient, the error clipped to [-1, 1], over the batch's size
         error = (outputs[-1].gather(1, actions) - goal).clamp_(-1.0, 1.0).div_(len(actions))
         upstream = torch.zeros_like(outputs[-1]).scatter_(1, actions, error)
-        for i in reversed(range(len(self.layers))):  # back through each layer: its gradients, then its input's
-            weight_gradient, bias_gradient = self.gradients[i]
-            torch.mm(upstream.T, outputs[i], out=weight_gradient)
-            torch.sum(upstream, 0, out=bias_gradient)
-            if i:
-                upstream = (upstream @ self.layers[i][0]).mul_(outputs[i] > 0)  # through the ReLU
+        backward(self.layers, outputs, upstream, self.gradients)
         self.optimizer.step()
-
-    @staticmethod
-    def _view(flat: torch.Tensor, parameter: torch.Tensor) -> torch.Tensor:
-        """The part of ``flat`` that lies where ``parameter`` lies in its own flat tensor."""
-        return flat.as_strided(parameter.shape, parameter.stride(), parameter.storage_offset())
 
     # -- checkpoints -------------------------------------------------------------------------
 

@@ -120,7 +120,7 @@ def test_hac_resume_gives_the_uninterrupted_curve_and_values_stay_bounded(tmp_pa
     assert resumed.curve == whole.curve
     level = whole.levels[0]
     inputs = torch.randn(64, level.actor[0].in_features) * 10
-    values = level.value(inputs, level.policy(inputs))
+    values = level.value(level.critic_layers, inputs, level.policy(level.actor_layers, inputs)[2])[2]
     assert (values <= 0).all() and (values >= -config["horizon"]).all()
     assert len(whole.levels) == 2 and whole.levels[1].low.shape == (3 * 2,)  # subgoals: gripper + one block
 
