@@ -283,10 +283,12 @@ def project(rates: dict[str, dict[str, float]], jobs: int) -> dict[str, Any]:
             print(f"{name:<9} not projected: no rate measured for {', '.join(missing)} in {world}")
             continue
         per_learner = {
-            learner: len(suite.tasks) * suite.seeds * suite.budget_of(learner) / rates[world][learner]
+            learner: sum(suite.seeds * suite.budget_of(learner, task) for task in suite.tasks) / rates[world][learner]
             for learner in suite.learners
         }
-        longest = max(suite.budget_of(learner) / rates[world][learner] for learner in suite.learners)
+        longest = max(
+            suite.budget_of(learner, task) / rates[world][learner] for learner in suite.learners for task in suite.tasks
+        )
         core_s = sum(per_learner.values())
         wall_s = max(core_s / jobs, longest)
         others = [task for task in suite.tasks if task != TASKS[world]]

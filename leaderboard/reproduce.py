@@ -42,6 +42,7 @@ class Suite:
     budget: int
     cut: str  # where and why the budget is below the paper's
     budgets: tuple[tuple[str, int], ...] = ()  # (learner, budget) where a learner's differs from ``budget``
+    task_budgets: tuple[tuple[str, str, int], ...] = ()  # (task, learner, budget): a learner's on one task
     config: str | None = None  # hyperparameters overriding the learners' defaults (a file or a shipped config)
     entries: str | None = None  # where its entries go, if not to the leaderboard's (the CI reference)
     published: str | None = None  # what others published on these tasks, for the results page
@@ -50,7 +51,11 @@ class Suite:
     def task_ids(self) -> list[str]:
         return [f"{self.world}/{task}" for task in self.tasks]
 
-    def budget_of(self, learner: str) -> int:
+    def budget_of(self, learner: str, task: str | None = None) -> int:
+        """``learner``'s budget on ``task`` (a name of ``tasks``), or on the tasks without one of their own."""
+        for name, who, budget in self.task_budgets:
+            if name == task and who == learner:
+                return budget
         return dict(self.budgets).get(learner, self.budget)
 
 
@@ -136,6 +141,11 @@ def suites() -> dict[str, Suite]:
             seeds=table["seeds"],
             budget=table["budget"],
             budgets=tuple(table.get("budgets", {}).items()),
+            task_budgets=tuple(
+                (task, learner, budget)
+                for task, own in table.get("task_budgets", {}).items()
+                for learner, budget in own.items()
+            ),
             cut=" ".join(table["cut"].split()),  # the data file wraps its lines
             config=table.get("config"),
             entries=table.get("entries"),
@@ -159,12 +169,13 @@ def train(
     torch threads."""
     config = board.config_file(suite.config) if suite.config is not None else None
     cells = []
-    for learner in suite.learners:
-        some, left_out = grid(suite.task_ids, [learner], range(suite.seeds), suite.budget_of(learner),
-                              Path(out) / suite.name, config, torch_threads)  # fmt: skip
-        if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
-            raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
-        cells += some
+    for task, task_id in zip(suite.tasks, suite.task_ids, strict=True):
+        for learner in suite.learners:
+            some, left_out = grid([task_id], [learner], range(suite.seeds), suite.budget_of(learner, task),
+                                  Path(out) / suite.name, config, torch_threads)  # fmt: skip
+            if left_out:  # the data file names learners for worlds they learn in: a mismatch is a mistake in it
+                raise ValueError(f"{SUITES_FILE.name}: {'; '.join(left_out)}")
+            cells += some
     cells.sort(key=lambda cell: suite.task_ids.index(cell.task))  # task by task, as the results come in
     return sweep(cells, jobs=jobs, backend=backend, address=address, on_result=on_result)
 
@@ -181,7 +192,7 @@ def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple
             if problems:
                 raise problems[0]
             runs = [run for record in found for run in record["runs"]]
-            budget = suite.budget_of(learner)
+            budget = suite.budget_of(learner, name)
             # a run finished at a smaller budget (the suite's was raised since) is resumed by train, not submitted
             finished = sum(run["status"] == "complete" and (run.get("budget") or 0) >= budget for run in runs)
             if len(found) != 1 or finished < suite.seeds:

@@ -565,6 +565,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         suite = suites[name]
         if not args.no_train:
             own = "".join(f", {learner} {budget:,}" for learner, budget in suite.budgets)
+            own += "".join(f", {learner} {budget:,} on {task}" for task, learner, budget in suite.task_budgets)
             print(f"{name}: {', '.join(suite.learners)} on {', '.join(suite.task_ids)}, {suite.seeds} seeds, "
                   f"{suite.budget:,} steps each{own}, into {args.out}")  # fmt: skip
             results = reproduce.train(suite, args.out, args.jobs, args.backend, args.address, on_result=_show_result,

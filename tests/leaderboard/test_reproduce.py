@@ -77,6 +77,18 @@ def test_a_learner_may_have_its_own_budget(tmp_path):
     assert reproduce.suites()["football"].budget_of("flat-dqn") < reproduce.suites()["football"].budget
 
 
+def test_a_learner_may_have_its_own_budget_on_one_task(tmp_path, monkeypatch):
+    suite = reproduce.Suite("test", "craft", ("get-wood", "make-stick"), ("ours",), 1, 1000, "cut",
+                            task_budgets=(("make-stick", "ours", 1500),))  # fmt: skip
+    assert [suite.budget_of("ours", task) for task in suite.tasks] == [1000, 1500]
+    trained = []
+    monkeypatch.setattr(reproduce, "sweep", lambda cells, **_: trained.extend(cells) or [])
+    reproduce.train(suite, tmp_path)
+    assert [(cell.task, cell.budget) for cell in trained] == [("craft/get-wood", 1000), ("craft/make-stick", 1500)]
+    stacking = reproduce.suites()["stacking"]
+    assert stacking.budget_of("hac", "stack-3") == 6_700_000 > stacking.budget_of("hac", "stack-4")
+
+
 def test_a_figure_met_by_some_seeds_shows_the_final_metric_beside_the_median():
     entry = records.load(board.ENTRIES / "stacking" / "stack-3" / "ours.json")
     cell = reproduce._measured({"measure": "steps"}, entry)
