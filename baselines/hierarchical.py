@@ -236,6 +236,7 @@ class HierarchicalLearner(Learner):
         self.agents: dict[str, SMDPDQN] = {}
         self.learned: list[str] = []
         self.refining = 0  # the node that learns next once every node is learned (see learn)
+        self.final_composed = False  # the last point's composed figures are there only because the budget ended
         n_envs = self.config["n_envs"]
         if self.hindsight and n_envs != 1:  # HER's memory relabels one episode after another
             raise ValueError(f"{self.name} learns on one env at a time (its hindsight memory), got n_envs={n_envs}")
@@ -290,6 +291,9 @@ class HierarchicalLearner(Learner):
         turn, one evaluation interval each (the errors of levels that each pass
         compound).
         """
+        if self.final_composed and self.env_steps < budget:  # a larger budget: the old one's end was no end
+            self.curve[-1] = {**self.curve[-1], "composed_success": None, "composed_return": None}
+            self.final_composed = False
         for index, (level, node) in enumerate(self.order):
             if node.task not in self.learned and self.env_steps < budget:
                 self._learn_node(index, level, node, budget, callback)
@@ -406,9 +410,10 @@ class HierarchicalLearner(Learner):
                 self.episodes += 1
                 spent = level_steps and agent.steps >= level_steps and node.task not in self.learned
                 due = due or self.env_steps >= self._next_eval or bool(spent)
-            if due:
+            final = self.env_steps >= budget
+            if due or final:
                 self._next_eval = (self.env_steps // self.config["eval_every"] + 1) * self.config["eval_every"]
-                if self._evaluate(level, node, callback, suffix) or refine:
+                if self._evaluate(level, node, callback, suffix, final) or refine:
                     return
 
     @property
@@ -508,9 +513,13 @@ class HierarchicalLearner(Learner):
         templates = [self.world.template(subtask) for subtask in node.subtasks]
         return LevelPolicy(agent, templates, self._masked, epsilon, rng, world, on_choices)
 
-    def _evaluate(self, level: int, node: Node, callback: Callback | None, suffix: str = "") -> bool:
+    def _evaluate(
+        self, level: int, node: Node, callback: Callback | None, suffix: str = "", final: bool = False
+    ) -> bool:
         """Record a curve point; True when the node is learned: promoted, or its ``level_steps`` spent.
-        The level is scored on the SMDP it learns on (``suffix``: with its learned children)."""
+        The level is scored on the SMDP it learns on (``suffix``: with its learned children); the composed
+        agent too once every level is learned, or at the budget's end (``final``) once every level has begun
+        (the run's final figures: football's last level may still be short of its ``level_steps`` there)."""
         agent = self.agents[node.task]
         envs = self._node_envs(level, node, "eval" + suffix, len(self._eval_seeds))
         epsilon = self.config["eval_epsilon"]
@@ -525,7 +534,9 @@ class HierarchicalLearner(Learner):
         finished = agent.steps >= level_steps if level_steps else measured >= settings["promote_at"]
         if finished and node.task not in self.learned:
             self.learned.append(node.task)
-        composed = self._composed_score() if len(self.learned) == len(self.order) else None
+        begun = final and len(self.agents) == len(self.order)
+        composed = self._composed_score() if len(self.learned) == len(self.order) or begun else None
+        self.final_composed = composed is not None and len(self.learned) < len(self.order)
         point = {
             "env_steps": self.env_steps,
             "episodes": self.episodes,
@@ -574,6 +585,7 @@ class HierarchicalLearner(Learner):
             **super().state_dict(),
             "learned": self.learned,
             "refining": self.refining,
+            "final_composed": self.final_composed,
             "agents": {task: agent.state_dict() for task, agent in self.agents.items()},
             "call_states": {task: calls.state_dict() for task, calls in self.call_states.items()},
             "starts_rng": checkpoint.generator_state(self._starts_rng),
@@ -586,6 +598,7 @@ class HierarchicalLearner(Learner):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.learned, self.refining = state["learned"], state["refining"]
+        self.final_composed = state.get("final_composed", False)  # absent: a checkpoint from before it
         if "call_states" not in state:  # a checkpoint from before call_starts: it goes on as it learned
             self.call_states = {}
         self.config = {**SETTINGS_SINCE, **self.config}

@@ -258,8 +258,9 @@ def _curves(rows: list[dict[str, str]], world: World, task: str) -> tuple[list[d
     """The task's curve and, for a hierarchical learner, the level curve, from ``curve.csv``'s rows.
 
     A hierarchical learner has an agent for the task once every level is learned
-    (its composed evaluations), or where it learns the root task with primitive
-    actions only (a one-level hierarchy: the level's evaluation is the task's).
+    or at the budget's end (its composed evaluations), or where it learns the
+    root task with primitive actions only (a one-level hierarchy: the level's
+    evaluation is the task's).
     """
     hierarchical = bool(rows) and "composed_success" in rows[0]
     root = world.hierarchy(task).node(task)

@@ -286,3 +286,17 @@ def test_refining_in_the_composed_agent_is_deterministic_and_resumes_exactly(tmp
     resumed = LEARNERS["ours"].load(tmp_path / "checkpoint")
     assert len(resumed.curve) < len(whole.curve)
     assert resumed.learn(5_000).curve == whole.curve
+
+
+@pytest.mark.parametrize("name", CRAFT_HIERARCHICAL)
+def test_the_budget_s_end_scores_the_composed_agent_though_a_level_is_short_of_its_steps(name):
+    # football's shape: the last level's level_steps cannot be spent within what the budget leaves it
+    config = {**FAST, "level_steps": 2_000, "promote_at": 1.01, "refine": False}
+    learner = make_learner(name, "craft/make-stick", config, seed=0).learn(3_000)
+    metrics = learner.metrics()
+    assert metrics["levels_learned"] == 1 < metrics["levels"] == 2
+    assert metrics["final_success"] is not None and metrics["final_return"] is not None
+    assert learner.curve[-1]["env_steps"] >= 3_000  # the last point is at the budget's end
+    assert all(point["composed_success"] is None for point in learner.curve[:-1])
+    longer = make_learner(name, "craft/make-stick", config, seed=0).learn(5_000)
+    assert learner.learn(5_000).curve == longer.curve  # given a larger budget, the old budget's end leaves no trace
