@@ -88,7 +88,9 @@ class Level:
         squashed = torch.tanh(outputs[-1])
         return outputs, squashed, squashed * self._scale + self._centre
 
-    def value(self, layers: Layers, inputs: torch.Tensor, action: torch.Tensor) -> tuple[list[torch.Tensor], ...]:
+    def value(
+        self, layers: Layers, inputs: torch.Tensor, action: torch.Tensor
+    ) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor]:
         """The critic's layer outputs, ``sigmoid(output)`` and the value ``-horizon * sigmoid(output)``."""
         outputs = activations(layers, torch.cat([inputs, action], dim=1))
         squashed = torch.sigmoid(outputs[-1])
