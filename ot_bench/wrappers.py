@@ -50,9 +50,10 @@ class OptionTemplateWrapper(gym.Wrapper):
 
     def __init__(self, env: gym.Env, task: str, level: int) -> None:
         super().__init__(env)
+        self._world = env.unwrapped  # asked for at every step: gymnasium's property walks the wrapper chain
         self.world_spec, root = resolve(task)
         self.hierarchy: Hierarchy = self.world_spec.hierarchy(root)
-        own_task = getattr(env.unwrapped, "task_name", None)
+        own_task = getattr(self._world, "task_name", None)
         nodes = self.hierarchy.level(level)
         matches = [node for node in nodes if node.task == own_task]
         if not matches:
@@ -70,12 +71,16 @@ class OptionTemplateWrapper(gym.Wrapper):
         self._observation = None
 
     @property
+    def unwrapped(self) -> gym.Env:
+        return self._world
+
+    @property
     def action_names(self) -> tuple[str, ...]:
         return tuple(option.name for option in self.options)
 
     def action_mask(self) -> np.ndarray:
         """Which actions can start now: each option's precondition on the world (primitives always can)."""
-        world = self.env.unwrapped
+        world = self._world
         return np.array([option.precondition(world) for option in self.options], dtype=bool)
 
     def replace(self, subtask: str, option: Option) -> None:
@@ -104,9 +109,9 @@ class OptionTemplateWrapper(gym.Wrapper):
         if self._observation is None:
             raise RuntimeError("call reset() before step()")
         is_template = index < self.n_templates
-        if is_template and self.on_call is not None and self.options[index].precondition(self.env.unwrapped):
-            self.on_call(self.node.subtasks[index], self.env.unwrapped)
-        return index, option_steps(self.options[index], self.env.unwrapped, self._observation)
+        if is_template and self.on_call is not None and self.options[index].precondition(self._world):
+            self.on_call(self.node.subtasks[index], self._world)
+        return index, option_steps(self.options[index], self._world, self._observation)
 
     def end(self, index: int, result: OptionResult) -> tuple[Any, float, bool, bool, dict]:
         """The step's five-tuple once option ``index`` has run (see :meth:`begin`)."""

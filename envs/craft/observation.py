@@ -90,9 +90,8 @@ class Observer:
         self.map_end = self.coarse_end + (size * size * channels if full_map else 0)
         self.size = self.map_end + (size * size if full_map else 0)
         self._window_offsets = np.arange(0, self.window_end, channels, dtype=np.int32)
-        self._facing_rows = np.zeros((4, self.size), dtype=np.float32)
-        self._facing_rows[np.arange(4), self.inventory_end + np.arange(4)] = 1.0
-        self._version = -1  # of the grid that _grid_onehot encodes
+        self._version = -1  # of the grid that _grid_onehot and _around encode
+        self._around: dict[int, np.ndarray] = {}  # agent cell -> its observation's grid parts
         self._map_offsets = np.arange(self.coarse_end, self.map_end, channels, dtype=np.int32)
         self._blocks, self._outside = _coarse_blocks(size)
         self._boundary = rules.kind["boundary"] - 1  # its channel
@@ -107,16 +106,27 @@ class Observer:
         """The observation of one world (flat grid ``(cells,)``): :meth:`encode` without the batch axis.
 
         A separate path because a single env steps in a few microseconds, where
-        each numpy call of the batched path would cost a tenth of the step.  The
-        one-hot grid is kept between calls and rebuilt only when ``version``
-        (the engine's count of grid changes) moves on.
+        each numpy call of the batched path would cost a tenth of the step.  What
+        depends only on the grid and the agent's cell (the window, the coarse
+        view, the map) is kept per cell until ``version`` (the engine's count of
+        grid changes) moves on: an agent mostly walks among cells it has seen.
         """
         if version != self._version:
             self._grid_onehot = self.onehot.take(grid, axis=0)
             self._version = version
-        out = self._facing_rows[facing].copy()
-        out[: self.window_end] = self._grid_onehot.take(self.window_cells[position], axis=0).ravel()
+            self._around.clear()
+        around = self._around.get(position)
+        if around is None:
+            around = self._around[position] = self._around_cell(position)
+        out = around.copy()
         out[self.window_end : self.inventory_end] = inventory
+        out[self.inventory_end + facing] = 1.0
+        return out
+
+    def _around_cell(self, position: int) -> np.ndarray:
+        """An observation of the grid from cell ``position`` with an empty inventory and no facing."""
+        out = np.zeros(self.size, dtype=np.float32)
+        out[: self.window_end] = self._grid_onehot.take(self.window_cells[position], axis=0).ravel()
         if self.coarse:
             pooled = np.minimum(self._blocks[position] @ self._grid_onehot, 1.0)
             pooled[:, self._boundary] = np.maximum(pooled[:, self._boundary], self._outside[position])
