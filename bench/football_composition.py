@@ -1,0 +1,77 @@
+"""Which of football's two levels makes ours' and ovi's composed agents differ: every pairing of their levels.
+
+    python bench/football_composition.py [--runs runs/reproduce/football] [--tasks easy medium hard] [--games 20]
+
+Ours and the bottom-up baseline (ovi) learn the same two nodes: level 1 ("win the game": attack or defend,
+seeing only who owns the ball) and level 2 ("attack": charge, maintain possession or shoot).  For each seed
+with a finished or checkpointed ``ours`` and ``ovi`` run under RUNS (``ot-bench reproduce football`` leaves
+them there), this plays four composed agents on the same ``--games`` evaluation games, greedy as the
+protocol evaluates them: ours' level 1 over ours' attack (ours' own agent), ovi's over ovi's (ovi's own),
+and the two crossed.  Where swapping level 1 leaves the score as it was, the difference between the two
+learners is their attack's; where swapping the attack does, it is their level 1's.
+
+The protocol evaluates on 5 games (``eval_episodes`` in baselines/configs/hierarchical/football.toml);
+more games narrow the noise of one figure: a 5-game mean moves by a goal or more between two evaluations
+of the same agent.  A run still training is read from its last checkpoint, so the table says each run's
+steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from pathlib import Path
+
+from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
+from ot_bench.learners import learner_class
+from ot_bench.registry import resolve
+
+PAIRINGS = (("ours", "ours"), ("ovi", "ovi"), ("ours", "ovi"), ("ovi", "ours"))  # (level 1's learner, attack's)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--runs", type=Path, default=Path("runs/reproduce/football"))
+    parser.add_argument("--tasks", nargs="+", default=["easy", "medium", "hard"])
+    parser.add_argument("--games", type=int, default=20, help="evaluation games per agent (the protocol's: 5)")
+    args = parser.parse_args()
+    if args.games < 1:
+        parser.error(f"--games must be at least 1, got {args.games}")
+    seeds = EVALUATION_SEEDS[: args.games]
+    for task in args.tasks:
+        world, _ = resolve(f"football/{task}")
+        folder = args.runs / f"football-{task}"
+        print(f"football/{task}: mean goal difference over {args.games} games (greedy); level 1 + attack")
+        print(
+            f"{'seed':>4}  {'ours steps':>10}  {'ovi steps':>10}  "
+            + "  ".join(f"{a} + {b}".rjust(11) for a, b in PAIRINGS)
+        )
+        totals: dict[tuple[str, str], list[float]] = {pairing: [] for pairing in PAIRINGS}
+        for run in sorted(folder.glob("ours/seed*")):
+            seed = run.name.removeprefix("seed")
+            checkpoints = {name: folder / name / f"seed{seed}" / "checkpoint" for name in ("ours", "ovi")}
+            if not all((path / "state.json").exists() for path in checkpoints.values()):
+                continue
+            learners = {name: learner_class(name).load(path) for name, path in checkpoints.items()}
+            agents = {name: dict(learner.agents) for name, learner in learners.items()}  # before any swap
+            scorer = learners["ours"]  # plays every pairing: its agents are swapped in and out
+            top, attack = (level[0].task for level in scorer.hierarchy.levels)
+            envs = world.make_many(scorer.hierarchy.root, args.games, **scorer.config["env"])
+            composed = PerEpisode(lambda episode, env, scorer=scorer: scorer.policy(env))
+            scores = []
+            for first, second in PAIRINGS:
+                scorer.agents = {top: agents[first][top], attack: agents[second][attack]}
+                score = evaluate(composed, envs, seeds)
+                scores.append(score.mean_return)
+                totals[(first, second)].append(score.mean_return)
+            scorer.agents = agents["ours"]
+            steps = [learners[name].env_steps for name in ("ours", "ovi")]
+            print(f"{seed:>4}  {steps[0]:>10,}  {steps[1]:>10,}  " + "  ".join(f"{s:11.2f}" for s in scores))
+        if any(totals.values()):
+            means = [statistics.mean(values) for values in totals.values()]
+            print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
+        print()
+
+
+if __name__ == "__main__":
+    main()
