@@ -7,8 +7,8 @@ seeing only who owns the ball) and level 2 ("attack": charge, maintain possessio
 with a finished or checkpointed ``ours`` and ``ovi`` run under RUNS (``ot-bench reproduce football`` leaves
 them there), this plays four composed agents on the same ``--games`` evaluation games, greedy as the
 protocol evaluates them: ours' level 1 over ours' attack (ours' own agent), ovi's over ovi's (ovi's own),
-and the two crossed.  Where swapping level 1 leaves the score as it was, the difference between the two
-learners is their attack's; where swapping the attack does, it is their level 1's.
+and the two crossed.  Where swapping level 1 leaves a score as it was, the two learners differ by their
+attacks; where swapping the attack leaves it, they differ by their level 1.
 
 The protocol evaluates on 5 games (``eval_episodes`` in baselines/configs/hierarchical/football.toml);
 more games narrow the noise of one figure: a 5-game mean moves by a goal or more between two evaluations
@@ -32,7 +32,7 @@ PAIRINGS = (("ours", "ours"), ("ovi", "ovi"), ("ours", "ovi"), ("ovi", "ours")) 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=Path, default=Path("runs/reproduce/football"))
-    parser.add_argument("--tasks", nargs="+", default=["easy", "medium", "hard"])
+    parser.add_argument("--tasks", nargs="+", choices=["easy", "medium", "hard"], default=["easy", "medium", "hard"])
     parser.add_argument("--games", type=int, default=20, help="evaluation games per agent (the protocol's: 5)")
     args = parser.parse_args()
     if args.games < 1:
@@ -67,9 +67,10 @@ def main() -> None:
             scorer.agents = agents["ours"]
             steps = [learners[name].env_steps for name in ("ours", "ovi")]
             print(f"{seed:>4}  {steps[0]:>10,}  {steps[1]:>10,}  " + "  ".join(f"{s:11.2f}" for s in scores))
-        if any(totals.values()):
-            means = [statistics.mean(values) for values in totals.values()]
-            print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
+        if not any(totals.values()):
+            raise SystemExit(f"no seed under {folder} has both an ours and an ovi checkpoint (ours/seedS/checkpoint)")
+        means = [statistics.mean(values) for values in totals.values()]
+        print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
         print()
 
 
