@@ -31,6 +31,7 @@ from collections.abc import Callable
 import torch
 import torch.nn.functional as F
 
+from ot_bench.baselines.flatnet import activations
 from ot_bench.learners import learner_class
 
 TASKS = {"ours": "craft/make-bridge", "hac": "stacking/stack-3"}
@@ -55,13 +56,10 @@ def smdp_dqn_floor(steps: int, repeats: int) -> None:
     print(f"ours on {TASKS['ours']}, level {task!r} after {learner.env_steps:,} steps: {n_inputs} inputs, "
           f"{agent.n_actions} actions, {c.hidden} x 2 hidden, batch {c.batch_size}, "
           f"{c.gradient_steps} gradient step(s) every {c.learn_every} environment steps")  # fmt: skip
-    from importlib import import_module
-
-    flatnet = import_module(type(agent).__module__.rsplit(".", 1)[0] + ".flatnet")
     phase = timed(agent.learn, repeats)
     batch = agent._batch(c.batch_size)
     sample = timed(lambda: agent._batch(c.batch_size), repeats)
-    forward = timed(lambda: flatnet.activations(agent.layers, batch[0]), repeats)
+    forward = timed(lambda: activations(agent.layers, batch[0]), repeats)
     adam = timed(agent.optimizer.step, repeats)
     per_step = phase / c.learn_every
     rest = phase / c.gradient_steps - sample - 3 * forward - adam
