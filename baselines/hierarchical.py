@@ -155,10 +155,12 @@ class ComposedTransitions:
     A level's choice opens a transition in its world.  It closes when the level
     chooses again (its sub-option ended), when a level above it chooses (its own
     option ended: terminated if its task's termination holds, else timed out),
-    or when the episode ends.  A level's reward is its task's: the env's for the
-    root, 1 when its termination holds for the levels below (their envs' sparse
-    goal reward).  Each transition is discounted as the level's own SMDP would
-    discount it (a learned child as ``children_discount`` says).
+    or when the episode ends.  A level's reward is what its task's env would pay:
+    the env's for the root; for a level below, 1 when its termination holds (its
+    env's sparse goal reward), or the root's rewards over the transition where its
+    node says so (``Node.reward``: football's attack, whose env pays the goals).
+    Each transition is discounted as the level's own SMDP would discount it (a
+    learned child as ``children_discount`` says).
     """
 
     def __init__(self, learner: HierarchicalLearner) -> None:
@@ -167,6 +169,10 @@ class ComposedTransitions:
         self.termination = {task: learner.world.template(task).termination for task in self.hierarchy.tasks}
         self.task_of = {id(agent): task for task, agent in learner.agents.items()}
         self.mask = {task: learner._level_policy(task).mask for task in learner.agents}
+        # The levels whose reward is the root's over their transitions: the root, and nodes that say so (Node.reward).
+        self.paid_by_root = {self.hierarchy.root} | {
+            node.task for nodes in self.hierarchy.levels for node in nodes if node.reward == "root"
+        }
         self.open: dict[int, dict[str, list[Any]]] = {}  # id(world) -> task -> [observation, action, start, reward]
 
     def chose(self, choices: Sequence[Choice], actions: list[int]) -> None:
@@ -183,8 +189,8 @@ class ComposedTransitions:
     def stepped(self, step: Step, world: Any) -> None:
         """One step of ``world``'s episode: the root's reward, and at the episode's end every transition closed."""
         opened = self.open.get(id(world), {})
-        if self.hierarchy.root in opened:
-            opened[self.hierarchy.root][3] += step.reward
+        for task in self.paid_by_root & opened.keys():
+            opened[task][3] += step.reward
         if step.episode.over:
             for task in sorted(opened, key=self.depth.get)[::-1]:
                 self._close(world, task, step.next_observation, ended=True, terminated=step.terminated)
@@ -195,7 +201,7 @@ class ComposedTransitions:
         learner, node, agent = self.learner, self.hierarchy.node(task), self.learner.agents[task]
         if task != self.hierarchy.root:
             terminated = bool(self.termination[task](world))
-            reward = float(terminated)
+            reward = reward if task in self.paid_by_root else float(terminated)
         truncated = ended and not terminated
         duration = max(world.elapsed_steps - start, 1)
         primitive = action >= len(node.subtasks)

@@ -15,6 +15,12 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+# What a node's task pays where its option runs inside its parent's episodes (the composed agent's, where the
+# node's own env is not there to pay it): "termination", 1 once its termination holds, as its env's sparse goal
+# reward (Craft's and stacking's subtasks); "root", the root task's rewards over the option, where its env pays the
+# game's own reward (football's attack: the goals scored).
+NODE_REWARDS = ("termination", "root")
+
 
 @dataclass(frozen=True)
 class Node:
@@ -25,6 +31,12 @@ class Node:
     primitives: bool
     horizon: int | None  # expected horizon d of the node's task, where the world gives one
     gamma: float
+    reward: str = "termination"  # what its task pays inside its parent's episodes (NODE_REWARDS)
+
+    def __post_init__(self) -> None:
+        if self.reward not in NODE_REWARDS:
+            raise ValueError(f"hierarchy node {self.task!r}: unknown reward {self.reward!r}; valid: "
+                             f"{', '.join(NODE_REWARDS)}")  # fmt: skip
 
     @property
     def template_gamma(self) -> float | None:
@@ -45,6 +57,7 @@ class Node:
             "horizon": self.horizon,
             "gamma": self.gamma,
             "template_gamma": self.template_gamma,
+            "reward": self.reward,
         }
 
 
@@ -92,11 +105,13 @@ class Hierarchy:
         primitive actions (default: only where it has no templates); ``gamma``: its
         discount per primitive step (required); ``horizon``: the expected horizon ``d``
         of its task, a template step then discounted by ``gamma ** d`` (default: none,
-        a template step discounted by ``gamma``).  A template whose subtask has no
+        a template step discounted by ``gamma``); ``reward``: what the task pays where
+        it runs inside its parent's episodes (default ``"termination"``, see
+        :data:`NODE_REWARDS`).  A template whose subtask has no
         table of its own is a fixed controller: nothing below it is learned.  Unknown
         keys and a node that learns with nothing are errors naming the node.
         """
-        allowed = {"templates", "primitives", "gamma", "horizon"}
+        allowed = {"templates", "primitives", "gamma", "horizon", "reward"}
         if root not in nodes:
             raise ValueError(f"{world}/{root}: the hierarchy's nodes have no table for the root task {root!r}")
 
@@ -113,7 +128,8 @@ class Hierarchy:
             primitives = bool(table.get("primitives", not templates))
             if not templates and not primitives:
                 raise ValueError(f"{world} hierarchy node {task!r} learns with nothing: give templates or primitives")
-            return Node(task, templates, primitives, table.get("horizon"), float(table["gamma"]))
+            reward = table.get("reward", "termination")
+            return Node(task, templates, primitives, table.get("horizon"), float(table["gamma"]), reward)
 
         return cls.build(world, root, node)
 

@@ -211,17 +211,19 @@ def test_a_world_ships_its_learners_defaults_and_a_world_without_them_is_told_ho
 
 
 def test_a_hierarchy_from_data():
-    nodes = {"root": {"templates": ["a", "b"], "gamma": 0.9, "horizon": 5}, "a": {"gamma": 0.8}}
+    nodes = {"root": {"templates": ["a", "b"], "gamma": 0.9, "horizon": 5}, "a": {"gamma": 0.8, "reward": "root"}}
     hierarchy = Hierarchy.from_data("w", "root", nodes)
     assert [[n.task for n in level] for level in hierarchy.levels] == [["root"], ["a"]]
     root, a = hierarchy.node("root"), hierarchy.node("a")
     assert (root.subtasks, root.primitives, root.template_gamma) == (("a", "b"), False, pytest.approx(0.9**5))
     assert (a.subtasks, a.primitives, a.gamma) == ((), True, 0.8)  # b has no table: a fixed controller
+    assert (root.reward, a.reward) == ("termination", "root")
     for bad, expected in (
         ({"root": {"gamma": 0.9, "discount": 1}}, r"hierarchy node 'root': unknown keys \['discount'\]"),
         ({"root": {"templates": ["a"]}}, "hierarchy node 'root' has no gamma"),
         ({"root": {"primitives": False, "gamma": 0.9}}, "hierarchy node 'root' learns with nothing"),
         ({"a": {"gamma": 0.9}}, "have no table for the root task 'root'"),
+        ({"root": {"gamma": 0.9, "reward": "goals"}}, "node 'root': unknown reward 'goals'; valid: termination, root"),
     ):
         with pytest.raises(ValueError, match=expected):
             Hierarchy.from_data("w", "root", bad)

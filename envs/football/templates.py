@@ -245,7 +245,8 @@ def node(task: str) -> Node | None:
         return Node(task, (task_name(task, "attack"), "defend"), primitives=False, horizon=None, gamma=gamma)
     if level := _attack_task(task):
         gamma = HYPERPARAMETERS["level2"]["discount"][level]
-        return Node(task, ATTACK_PHASES, primitives=False, horizon=None, gamma=gamma)
+        # An attack's env pays the game's goals: so does an attack inside a game.
+        return Node(task, ATTACK_PHASES, primitives=False, horizon=None, gamma=gamma, reward="root")
     return None
 
 

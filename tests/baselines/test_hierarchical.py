@@ -300,3 +300,18 @@ def test_the_budget_s_end_scores_the_composed_agent_though_a_level_is_short_of_i
     assert all(point["composed_success"] is None for point in learner.curve[:-1])
     longer = make_learner(name, "craft/make-stick", config, seed=0).learn(5_000)
     assert learner.learn(5_000).curve == longer.curve  # given a larger budget, the old budget's end leaves no trace
+
+
+def test_an_attack_inside_the_game_is_paid_the_goals_it_scores_not_the_loss_of_the_ball(monkeypatch):
+    # Football's attack ends when the ball is lost (a goal hands it over too): its env pays the goals, not the end.
+    config = {"level_steps": 3_000, "nodes": {"*-attack": {"level_steps": 3_000}}, "eval_every": 3_000,
+              "eval_episodes": 1, "refine_in": "composed", "promote_at": 99.0, "n_envs": 2}  # fmt: skip
+    learner = make_learner("ours", "football/easy", config, seed=0).learn(9_500)
+    assert learner.learned == ["easy", "easy-attack"]
+    attack, seen = learner.agents["easy-attack"], []
+    monkeypatch.setattr(attack, "observe", lambda *args, observe=attack.observe: (seen.append(args), observe(*args)))
+    learner.learn(learner.env_steps + 3_000)  # the composed game: both levels learn from their own choices there
+    rewards = [(reward, terminated) for _, _, reward, _, terminated, *_ in seen]
+    assert {reward for reward, _ in rewards} <= {0.0, 1.0}
+    assert (0.0, True) in rewards  # the ball lost without a goal: nothing paid
+    assert any(reward == 1.0 for reward, _ in rewards)  # a goal scored
