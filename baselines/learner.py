@@ -34,7 +34,9 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
 
     A family's file is ``configs/<family>/<world>.toml``; a world with none there (another package's) may ship
     the family's table itself (``World.learner_configs``).  A world with neither for some family is one the
-    learner does not apply to; the error lists those it does and says how a world ships its own.
+    learner does not apply to; the error lists those it does and says how a world ships its own.  A file's
+    ``[learners.NAME]`` table holds one learner's own values over the family's (football's ours: its
+    composition phase), in the family's names.
     """
     config: dict[str, Any] = {}
     for family in families:
@@ -46,7 +48,14 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
             hint = "" if own else f" (a world ships its own defaults for it as learner_configs={{{family!r}: ...}})"
             where = ", ".join(sorted(known))
             raise ValueError(f"learner {learner!r} does not apply to the {world} world; it learns in: {where}{hint}")
-        config.update(table)
+        by_learner = table.pop("learners", {})
+        for name, values in by_learner.items():
+            unknown = sorted(set(values) - set(table))
+            if unknown:
+                raise ValueError(
+                    f"{family}/{world}: unknown settings {unknown} in [learners.{name}]; valid: {sorted(table)}"
+                )
+        config.update(_deep_merge(table, by_learner.get(learner, {})))
     return config
 
 

@@ -210,6 +210,20 @@ def test_a_world_ships_its_learners_defaults_and_a_world_without_them_is_told_ho
         default_config(("flat",), "corridor", "flat-dqn")
 
 
+def test_a_learner_s_own_table_lays_its_values_over_its_family_s(corridor):
+    table = {**corridor.hyperparameters(), "learners": {"ours": {"refine_in": "levels", "nodes": {"*": {"hidden": 8}}}}}
+    registry.register_world(World(**{**corridor.WORLD.__dict__, "learner_configs": {"hierarchical": table}}))
+    ours, ovi = (default_config(("hierarchical",), "corridor", name) for name in ("ours", "ovi"))
+    assert (ours["refine_in"], ours["nodes"]) == ("levels", {"*": {"hidden": 8}})
+    assert (ovi["refine_in"], ovi["nodes"]) == (table["refine_in"], table["nodes"]) and "learners" not in ovi
+    table["learners"]["ours"]["refine_where"] = "composed"
+    registry._WORLDS.pop("corridor")  # the fixture's copy: the world registers again with the mistake
+    registry.register_world(World(**{**corridor.WORLD.__dict__, "learner_configs": {"hierarchical": table}}))
+    with pytest.raises(ValueError, match=r"hierarchical/corridor: unknown settings \['refine_where'\] in "
+                       r"\[learners\.ours\]"):  # fmt: skip
+        default_config(("hierarchical",), "corridor", "ovi")
+
+
 def test_a_hierarchy_from_data():
     nodes = {"root": {"templates": ["a", "b"], "gamma": 0.9, "horizon": 5}, "a": {"gamma": 0.8, "reward": "root"}}
     hierarchy = Hierarchy.from_data("w", "root", nodes)
