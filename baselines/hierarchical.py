@@ -187,7 +187,8 @@ class ComposedTransitions:
             opened[task] = [choice.observation, int(action), world.elapsed_steps, 0.0]
 
     def stepped(self, step: Step, world: Any) -> None:
-        """One step of ``world``'s episode: the root's reward, and at the episode's end every transition closed."""
+        """One step of ``world``'s episode: its reward to the levels the root's pays, and at the episode's end every
+        transition closed."""
         opened = self.open.get(id(world), {})
         for task in self.paid_by_root & opened.keys():
             opened[task][3] += step.reward

@@ -35,8 +35,8 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
     A family's file is ``configs/<family>/<world>.toml``; a world with none there (another package's) may ship
     the family's table itself (``World.learner_configs``).  A world with neither for some family is one the
     learner does not apply to; the error lists those it does and says how a world ships its own.  A file's
-    ``[learners.NAME]`` table holds one learner's own values over the family's (football's ours: its
-    composition phase), in the family's names.
+    ``[learners.NAME]`` table holds one learner's own values over the family's (ours' own schedule where
+    ovi keeps the paper's, say), in the family's names.
     """
     config: dict[str, Any] = {}
     for family in families:
