@@ -190,8 +190,9 @@ class ComposedTransitions:
         """One step of ``world``'s episode: its reward to the levels the root's pays, and at the episode's end every
         transition closed."""
         opened = self.open.get(id(world), {})
-        for task in self.paid_by_root & opened.keys():
-            opened[task][3] += step.reward
+        for task in self.paid_by_root:  # the root, and the few nodes paid as it is: no set built a step
+            if task in opened:
+                opened[task][3] += step.reward
         if step.episode.over:
             for task in sorted(opened, key=self.depth.get)[::-1]:
                 self._close(world, task, step.next_observation, ended=True, terminated=step.terminated)
@@ -202,7 +203,8 @@ class ComposedTransitions:
         learner, node, agent = self.learner, self.hierarchy.node(task), self.learner.agents[task]
         if task != self.hierarchy.root:
             terminated = bool(self.termination[task](world))
-            reward = reward if task in self.paid_by_root else float(terminated)
+            if task not in self.paid_by_root:
+                reward = float(terminated)
         truncated = ended and not terminated
         duration = max(world.elapsed_steps - start, 1)
         primitive = action >= len(node.subtasks)

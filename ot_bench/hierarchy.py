@@ -107,9 +107,9 @@ class Hierarchy:
         of its task, a template step then discounted by ``gamma ** d`` (default: none,
         a template step discounted by ``gamma``); ``reward``: what the task pays where
         it runs inside its parent's episodes (default ``"termination"``, see
-        :data:`NODE_REWARDS`).  A template whose subtask has no
-        table of its own is a fixed controller: nothing below it is learned.  Unknown
-        keys and a node that learns with nothing are errors naming the node.
+        :data:`NODE_REWARDS`).  A template whose subtask has no table of its own is a
+        fixed controller: nothing below it is learned.  Unknown keys and a node that
+        learns with nothing are errors naming the node.
         """
         allowed = {"templates", "primitives", "gamma", "horizon", "reward"}
         if root not in nodes:
