@@ -21,6 +21,7 @@ import torch
 
 from ot_bench.data import load_toml
 from ot_bench.evaluation import EVALUATION_SEEDS, Score
+from ot_bench.learners import learner_class, learner_names
 from ot_bench.registry import resolve, worlds
 
 from . import checkpoint
@@ -49,6 +50,7 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
             where = ", ".join(sorted(known))
             raise ValueError(f"learner {learner!r} does not apply to the {world} world; it learns in: {where}{hint}")
         by_learner = table.pop("learners", {})
+        _check_learner_tables(family, world, by_learner)
         for name, values in by_learner.items():
             unknown = sorted(set(values) - set(table))
             if unknown:
@@ -57,6 +59,33 @@ def default_config(families: tuple[str, ...], world: str, learner: str) -> dict[
                 )
         config.update(_deep_merge(table, by_learner.get(learner, {})))
     return config
+
+
+def _check_learner_tables(family: str, world: str, by_learner: Any) -> None:
+    """``[learners.NAME]`` tables name learners of this family (a misspelt name would be ignored silently).
+
+    Only the learners named are imported: a run of one learner imports no other learner's dependencies.
+    """
+    names = sorted(learner_names())
+    fits = isinstance(by_learner, dict) and all(isinstance(values, dict) for values in by_learner.values())
+    wrong = [] if not fits else [n for n in by_learner if n not in names or family not in _families(n)]
+    if fits and not wrong:
+        return
+    of_family = ", ".join(n for n in names if family in _families(n)) or "none"
+    if not fits:
+        raise ValueError(
+            f"{family}/{world}: 'learners' must hold one table per learner, [learners.NAME]; NAME one of: {of_family}"
+        )
+    raise ValueError(
+        f"{family}/{world}: [learners.{wrong[0]}] names no learner of the {family} family; valid: {of_family}"
+    )
+
+
+def _families(learner: str) -> tuple[str, ...]:
+    try:
+        return getattr(learner_class(learner), "families", ())
+    except ImportError:  # a learner whose optional dependencies are not installed shares no file here
+        return ()
 
 
 def _world_config(world: str, family: str) -> dict[str, Any] | None:

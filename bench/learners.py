@@ -20,7 +20,10 @@ over the seeds that did, and how many did), the final success or goal
 difference (for hierarchical learners: of the composed agent, once every
 level is learned), the wall-clock time and the learner's steps per second
 (environment plus learning), the level seed 0 ended on with its success, and
-the paper's figure for the same entry.  ``--report`` only summarises the runs
+the paper's figure for the same entry.  "Return at" is each run's return (the
+composed agent's goal difference on football) at ours' budget: where a
+comparison learner with a larger budget (ovi's 4.2M on football) stood when
+ours' ended.  ``--report`` only summarises the runs
 already finished in ``--out``.
 """
 
@@ -54,12 +57,16 @@ def train(world: str, task: str, learner: str, seed: int, budget: int, out: Path
     return cell.out
 
 
-def summary(run: Path) -> dict:
-    """A run's first point at the threshold and its final figures (its record), its time and speed."""
+def summary(run: Path, at_steps: int) -> dict:
+    """A run's first point at the threshold, its figure at ``at_steps`` and its final figures (its record), its
+    time and speed.  The figure at ``at_steps`` is the curve's last evaluation at or before it (1% allowed for
+    the episode that crosses it): a comparison learner with a larger budget, where ours' budget ended."""
     (recorded,) = records.from_run_directory(run)["runs"]
     metrics = json.loads((run / "metrics.json").read_text())
     last = recorded.get("levels", [])[-1:]
+    before = [point for point in recorded["curve"] if point["env_steps"] <= at_steps * 1.01]
     return {
+        "at_budget": before[-1]["return"] if before else None,
         "last_level": f"{last[0]['task']} {last[0]['success']:.2f}" if last else "",
         "reached_episodes": recorded["episodes_to_threshold"],
         "reached_steps": recorded["steps_to_threshold"],
@@ -127,7 +134,7 @@ def main() -> None:
     by_cell: dict[tuple[str, str], list[dict]] = {}
     for (task, learner, _, _), run in zip(grid, runs, strict=True):
         if (run / "metrics.json").exists():
-            by_cell.setdefault((task, learner), []).append(summary(run))
+            by_cell.setdefault((task, learner), []).append(summary(run, budget))
     print(f"{args.world}: {len(seeds)} seeds, budget {budget:,} steps for ours, x{args.beyond:g} for the others")
     for learner, file in configs.items():
         print(f"{learner} with --config {file}: {file.read_text().strip()}")
@@ -136,7 +143,7 @@ def main() -> None:
     print(f"threshold: success >= {threshold:g} (the composed agent's, for hierarchical learners)")
     header = (
         f"{'task':<12} {'learner':<9} {'reached':>7} {'episodes':>9} {'steps':>10} "
-        f"{'final success':>15} {'final return':>15} {'wall s':>7} {'steps/s':>8}  "
+        f"{'final success':>15} {'final return':>15} {'return at ' + f'{budget:,}':>22} {'wall s':>7} {'steps/s':>8}  "
         f"{'last level (seed 0)':<22} paper's figure"
     )
     print(header)
@@ -147,6 +154,7 @@ def main() -> None:
         print(
             f"{task:<12} {learner:<9} {reached:>3}/{len(results):<3} {episodes:>9} {steps:>10} "
             f"{_mean([r['final_success'] for r in results]):>15} {_mean([r['final_return'] for r in results]):>15} "
+            f"{_mean([r['at_budget'] for r in results]):>22} "
             f"{statistics.fmean(r['wall_clock_s'] for r in results):>7.0f} "
             f"{statistics.fmean(r['steps_per_s'] for r in results):>8.0f}  {results[0]['last_level']:<22} "
             f"{PAPER_FIGURES.get((f'{args.world}/{task}', learner), '')}"

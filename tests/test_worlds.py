@@ -222,6 +222,15 @@ def test_a_learner_s_own_table_lays_its_values_over_its_family_s(corridor):
     with pytest.raises(ValueError, match=r"hierarchical/corridor: unknown settings \['refine_where'\] in "
                        r"\[learners\.ours\]"):  # fmt: skip
         default_config(("hierarchical",), "corridor", "ovi")
+    for learners, error in (({"our": {"refine_in": "levels"}}, r"\[learners\.our\] names no learner of the "
+                             r"hierarchical family; valid: her, ours, ovi"),
+                            ({"ours": "composed"}, r"'learners' must hold one table per learner, \[learners\.NAME\]; "
+                             r"NAME one of: her, ours, ovi")):  # fmt: skip
+        registry._WORLDS.pop("corridor")
+        table = {**corridor.hyperparameters(), "learners": learners}
+        registry.register_world(World(**{**corridor.WORLD.__dict__, "learner_configs": {"hierarchical": table}}))
+        with pytest.raises(ValueError, match=rf"hierarchical/corridor: {error}"):
+            default_config(("hierarchical",), "corridor", "ovi")  # a misspelt name fails every learner
 
 
 def test_a_hierarchy_from_data():
