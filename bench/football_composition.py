@@ -1,6 +1,7 @@
 """Which of football's two levels makes ours' and ovi's composed agents differ: every pairing of their levels.
 
-    python bench/football_composition.py [--runs runs/reproduce/football] [--tasks easy medium hard] [--games 20]
+    python bench/football_composition.py [--runs runs/reproduce/football] [--ovi-runs DIR] [--tasks easy medium hard]
+                                         [--games 20]
 
 Ours and the bottom-up baseline (ovi) learn the same two nodes: level 1 ("win the game": attack or defend,
 seeing only who owns the ball) and level 2 ("attack": charge, maintain possession or shoot).  For each seed
@@ -13,7 +14,10 @@ attacks; where swapping the attack leaves it, they differ by their level 1.
 The protocol evaluates on 5 games (``eval_episodes`` in baselines/configs/hierarchical/football.toml);
 more games narrow the noise of one figure: a 5-game mean moves by a goal or more between two evaluations
 of the same agent.  A run still training is read from its last checkpoint, so the table says each run's
-steps.
+steps.  ``--ovi-runs`` reads ovi's checkpoints from another folder laid out the same way
+(``football-TASK/ovi/seedS/checkpoint``): a copy of its checkpoint taken as it passed ours' 2.1M steps, or ovi
+trained with ``--budget 2100000``, compares the two at the same budget (a run keeps only its last checkpoint, and
+ovi's budget is twice ours).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ PAIRINGS = (("ours", "ours"), ("ovi", "ovi"), ("ours", "ovi"), ("ovi", "ours")) 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=Path, default=Path("runs/reproduce/football"))
+    parser.add_argument("--ovi-runs", type=Path, default=None, help="ovi's checkpoints, if not under --runs")
     parser.add_argument("--tasks", nargs="+", choices=["easy", "medium", "hard"], default=["easy", "medium", "hard"])
     parser.add_argument("--games", type=int, default=20, help="evaluation games per agent (the protocol's: 5)")
     args = parser.parse_args()
@@ -41,6 +46,7 @@ def main() -> None:
     for task in args.tasks:
         world, _ = resolve(f"football/{task}")
         folder = args.runs / f"football-{task}"
+        folders = {"ours": folder, "ovi": (args.ovi_runs or args.runs) / f"football-{task}"}
         print(f"football/{task}: mean goal difference over {args.games} games (greedy); level 1 + attack")
         print(
             f"{'seed':>4}  {'ours steps':>10}  {'ovi steps':>10}  "
@@ -49,7 +55,7 @@ def main() -> None:
         totals: dict[tuple[str, str], list[float]] = {pairing: [] for pairing in PAIRINGS}
         for run in sorted(folder.glob("ours/seed*")):
             seed = run.name.removeprefix("seed")
-            checkpoints = {name: folder / name / f"seed{seed}" / "checkpoint" for name in ("ours", "ovi")}
+            checkpoints = {name: folders[name] / name / f"seed{seed}" / "checkpoint" for name in ("ours", "ovi")}
             if not all((path / "state.json").exists() for path in checkpoints.values()):
                 continue
             learners = {name: learner_class(name).load(path) for name, path in checkpoints.items()}
@@ -68,7 +74,10 @@ def main() -> None:
             steps = [learners[name].env_steps for name in ("ours", "ovi")]
             print(f"{seed:>4}  {steps[0]:>10,}  {steps[1]:>10,}  " + "  ".join(f"{s:11.2f}" for s in scores))
         if not any(totals.values()):
-            raise SystemExit(f"no seed under {folder} has both an ours and an ovi checkpoint (ours/seedS/checkpoint)")
+            raise SystemExit(
+                f"no seed has both an ours checkpoint under {folders['ours']} and an ovi one under {folders['ovi']} "
+                "(LEARNER/seedS/checkpoint)"
+            )
         means = [statistics.mean(values) for values in totals.values()]
         print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
         print()

@@ -46,6 +46,7 @@ class Suite:
     config: str | None = None  # hyperparameters overriding the learners' defaults (a file or a shipped config)
     entries: str | None = None  # where its entries go, if not to the leaderboard's (the CI reference)
     published: str | None = None  # what others published on these tasks, for the results page
+    paper_budgets: tuple[tuple[str, int], ...] = ()  # (learner, steps) where the paper ran a learner longer
 
     @property
     def task_ids(self) -> list[str]:
@@ -150,6 +151,7 @@ def suites() -> dict[str, Suite]:
             config=table.get("config"),
             entries=table.get("entries"),
             published=" ".join(table["published"].split()) if "published" in table else None,
+            paper_budgets=tuple(table.get("paper_budgets", {}).items()),
         )
         for name, table in data.items()
         if name not in NOT_SUITES
@@ -199,8 +201,35 @@ def submit(suite: Suite, out: str | os.PathLike, to: str | os.PathLike) -> tuple
                 waiting.append(f"{task} {learner}: {finished} of {suite.seeds} runs finished at {budget:,} steps")
                 continue
             notes = f"ot-bench reproduce {suite.name}: {suite.seeds} seeds, {budget:,} steps each. {suite.cut}"
+            notes += _speed(runs, budget, dict(suite.paper_budgets).get(learner))
             written += [path for path, _ in board.submit(found, suite.entries or to, notes=notes)]
     return written, waiting
+
+
+def _speed(runs: Sequence[dict[str, Any]], budget: int, paper_budget: int | None) -> str:
+    """The learner's speed as these runs measured it (their steps over their training time, on the machine and
+    beside the runs the suite ran them with) and, where the paper ran it longer, how long the paper's budget would
+    take at that speed: measured, so that no entry's notes carry a speed written by hand."""
+    timed = [run for run in runs if run.get("runtime_s") and (run.get("final") or {}).get("env_steps")]
+    if not timed:
+        return ""
+    seconds = sum(run["runtime_s"] for run in timed)
+    rate = sum(run["final"]["env_steps"] for run in timed) / seconds
+    text = f" Measured in these runs: {rate:,.0f} steps/s, {_duration(seconds / len(timed))} a run"
+    if paper_budget is not None and paper_budget > budget:
+        text += (
+            f"; at that speed the paper's {paper_budget:,} steps would take {_duration(paper_budget / rate)} a run, "
+            f"and these runs' {budget:,} are {100 * budget / paper_budget:.2g}% of them"
+        )
+    return text + "."
+
+
+def _duration(seconds: float) -> str:
+    """``seconds`` in the unit a reader would say it in."""
+    for unit, size in (("days", 86400), ("hours", 3600), ("minutes", 60)):
+        if seconds >= 2 * size:
+            return f"{seconds / size:,.1f} {unit}" if unit != "minutes" else f"{seconds / size:.0f} {unit}"
+    return f"{seconds:.0f} seconds"
 
 
 def _measured(figure: dict[str, str], entry: dict[str, Any] | None) -> str:

@@ -48,6 +48,19 @@ def test_a_suite_is_trained_submitted_and_written_up(tmp_path):
     assert "## Table 6 (Craft)" in page and "| `craft/make-bridge` | ours |" in page and "no entry yet" in page
 
 
+def test_an_entry_s_notes_give_the_measured_speed_and_how_long_the_paper_s_budget_would_take(tmp_path):
+    paper = (("ours", 10**9),)
+    suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 1000, "Cut.", paper_budgets=paper)
+    reproduce.train(suite, tmp_path / "runs")
+    written, _ = reproduce.submit(suite, tmp_path / "runs", tmp_path / "entries")
+    entry = records.load(written[0])
+    (run,) = entry["runs"]
+    rate = run["final"]["env_steps"] / run["runtime_s"]
+    assert f"Cut. Measured in these runs: {rate:,.0f} steps/s, " in entry["notes"]
+    assert "the paper's 1,000,000,000 steps would take" in entry["notes"]
+    assert "these runs' 1,000 are 0.0001% of them." in entry["notes"]
+
+
 def test_unfinished_runs_are_not_submitted(tmp_path):
     suite = reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 3, 1000, "cut")
     reproduce.train(reproduce.Suite("test", "craft", ("get-wood",), ("ours",), 1, 1000, "cut"), tmp_path / "runs")
