@@ -186,7 +186,12 @@ def test_football_nodes_learn_with_table_10_unless_the_user_says_otherwise():
     assert (level1["memory_size"], level1["batch_size"], level1["learn_every"]) == (6000, 2400, 3000)
     assert (level2["memory_size"], level2["batch_size"], level2["learn_every"]) == (3000, 1200, 30000)
     assert (level1["learning_rate"], level2["learning_rate"]) == (0.001, 0.01)
-    assert (level1["level_steps"], level2["level_steps"]) == (300_000, 1_800_000)
+    # Table 9's 0.3M + 1.8M is ovi's schedule; ours' own table learns the attack 0.3M, then both in the composed game
+    assert (level1["level_steps"], level2["level_steps"]) == (300_000, 300_000)
+    ovi = make_learner("ovi", "football/medium")
+    assert {node.task: ovi.node_config(node)["level_steps"] for _, node in ovi.order} == {
+        "medium": 300_000, "medium-attack": 1_800_000,
+    }  # fmt: skip
     overridden = make_learner("ours", "football/medium", {"learning_rate": 0.5})
     assert [overridden.node_config(node)["learning_rate"] for _, node in overridden.order] == [0.5, 0.5]
     shorter = make_learner("ours", "football/medium", {"nodes": {"*-attack": {"level_steps": 5}}})  # tables merge

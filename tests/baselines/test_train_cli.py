@@ -83,7 +83,8 @@ def test_a_run_s_config_json_replays_it_with_every_node_s_settings(tmp_path):
     recorded = json.loads((first / "config.json").read_text())["hyperparameters"]
     top, nodes = recorded["learning_rate"], recorded["nodes"]
     assert nodes["hard-attack"]["learning_rate"] == 0.005 != top  # Table 10's, not the top level's
-    assert nodes["hard-attack"]["learn_every"] == 30_000 and nodes["hard-attack"]["level_steps"] == 1_800_000
+    assert nodes["hard-attack"]["learn_every"] == 30_000  # Table 10's
+    assert nodes["*-attack"]["level_steps"] == 300_000  # ours' own: the attack's 0.3M before the composed game
     subprocess.run(
         [*command, "--config", str(first / "config.json"), "--out", str(replay)], check=True, env=environment
     )
