@@ -16,6 +16,8 @@ def test_every_suite_runs_learners_that_apply_to_its_world(tmp_path):
         cells, left_out = grid(suite.task_ids, suite.learners, range(suite.seeds), suite.budget, tmp_path)
         assert left_out == [] and len(cells) == len(suite.tasks) * len(suite.learners) * suite.seeds
         assert suite.cut and "  " not in suite.cut
+        for learner, steps in suite.paper_budgets:  # a learner the paper ran longer than the suite does
+            assert learner in suite.learners and steps > suite.budget_of(learner), (suite.name, learner)
 
 
 def test_every_paper_figure_names_a_task_and_a_measure():
