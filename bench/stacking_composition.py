@@ -37,57 +37,70 @@ from ot_bench.envs.stacking.env import SPEC
 from ot_bench.evaluation import EVALUATION_SEEDS
 from ot_bench.learners import learner_class
 from ot_bench.options import Choice
+from ot_bench.rollout import Episode, rollout
 from ot_bench.wrappers import OptionPolicy, compose
 
 TIMEOUT, SUCCESS_DISTANCE = SPEC["controllers"]["level1_timeout"], SPEC["episode"]["success_distance"]
 
 
-def play(learner: Any, env: Any, seed: int, node: str | None = None) -> tuple[bool, int]:
-    """One greedy episode of the composed agent (or of ``node``'s placement in its own env), ended at its success
-    as the protocol ends it (a stacking world never terminates): whether it succeeded, and its steps."""
-    agent = OptionPolicy(compose(learner.task, learner.level_policies(env), env, node=node), env)
-    observation, _ = env.reset(seed=int(seed))
-    steps, info, over = 0, {}, False
-    while not over:
-        observation, _, terminated, truncated, info = env.step(agent.act(observation))
-        steps += 1
-        over = terminated or truncated or bool(info.get("is_success"))
-    return bool(info.get("is_success")), steps
+def agents(learner: Any, node: str | None = None, on_choices: Any = None) -> Any:
+    """The rollout's agent for each episode: the greedy composed agent, or ``node``'s placement; ``on_choices``
+    sees the top level's choices."""
+
+    def agent(episode: Episode, env: Any) -> OptionPolicy:
+        policies = learner.level_policies(env)
+        if on_choices is not None:
+            policies[learner.hierarchy.root].on_choices = on_choices
+        return OptionPolicy(compose(learner.task, policies, env, node=node), env)
+
+    return agent
 
 
-def placements(learner: Any, env: Any, seed: int) -> tuple[list[bool], list[tuple[bool, bool]]]:
-    """The composed agent on one world: for each top-level choice whether it picked the lowest unplaced block;
-    for each placement whether it ran to its timeout without ending, and if so whether its block lay within the
-    env's success distance."""
-    world = env.unwrapped
-    in_order: list[bool] = []
-    ends: list[tuple[bool, bool]] = []
-    running: dict[str, int] = {}  # the placement running: its block and the step it began
+class Tower:
+    """One composed episode's top-level choices: whether each took the lowest unplaced block, and for each
+    placement whether it ran to its timeout without ending and, if so, whether its block lay within the env's
+    success distance."""
 
-    def ended(step: int) -> None:
-        if running:
-            block = running["block"]
-            ran_out = step - running["step"] >= TIMEOUT and not templates.placed(world, block)
-            distance = float(np.linalg.norm(world.world.block_positions[block] - world.goal[block]))
-            ends.append((ran_out, ran_out and distance < SUCCESS_DISTANCE))
+    def __init__(self, world: Any) -> None:
+        self.world, self.in_order, self.ends = world, [], []
+        self.running: tuple[int, int] | None = None  # the placement running: its block, the step it began
 
-    def chose(batch: Sequence[Choice], actions: list[int]) -> None:
-        ended(world.elapsed_steps)
-        for action in actions:
-            lowest = next((i for i in range(world.n_blocks) if not templates.placed(world, i)), None)
-            in_order.append(int(action) == lowest)
-            running.update(block=int(action), step=world.elapsed_steps)
+    def chose(self, action: int) -> None:
+        self.ended()
+        lowest = next((i for i in range(self.world.n_blocks) if not templates.placed(self.world, i)), None)
+        self.in_order.append(action == lowest)
+        self.running = (action, self.world.elapsed_steps)
 
-    policies = learner.level_policies(env)
-    policies[learner.hierarchy.root].on_choices = chose
-    agent = OptionPolicy(compose(learner.task, policies, env), env)
-    observation, _ = env.reset(seed=int(seed))
-    over = False
-    while not over:
-        observation, _, terminated, truncated, info = env.step(agent.act(observation))
-        over = terminated or truncated or bool(info.get("is_success"))
-    ended(world.elapsed_steps)
-    return in_order, ends
+    def ended(self) -> None:
+        """The running placement ends here (the top level chose again, or the episode is over)."""
+        if self.running is None:
+            return
+        block, began = self.running
+        ran_out = self.world.elapsed_steps - began >= TIMEOUT and not templates.placed(self.world, block)
+        distance = float(np.linalg.norm(self.world.world.block_positions[block] - self.world.goal[block]))
+        self.ends.append((ran_out, ran_out and distance < SUCCESS_DISTANCE))
+        self.running = None
+
+
+def composed(learner: Any, seeds: Sequence[int]) -> tuple[list[bool], list[Tower]]:
+    """The greedy composed agent on one episode per seed, through the one episode loop (an episode ends at its
+    success, as the protocol's do): each episode's success and its tower."""
+    envs = learner.world.make_many(learner.hierarchy.root, len(seeds), **learner.config["env"])
+    towers = {id(env.unwrapped): Tower(env.unwrapped) for env in envs}
+    played: list[Tower] = []
+
+    def chose(batch: Sequence[Choice], actions: list[int]) -> None:  # one batch may hold choices of many worlds
+        for choice, action in zip(batch, actions, strict=True):
+            towers[id(choice.world)].chose(int(action))
+
+    successes = []
+    for episode in rollout(envs, agents(learner, on_choices=chose), seeds):  # yielded before the next reset
+        world = envs[episode.env].unwrapped
+        towers[id(world)].ended()
+        played.append(towers[id(world)])
+        towers[id(world)] = Tower(world)
+        successes.append(episode.success)
+    return successes, played
 
 
 def main() -> None:
@@ -112,26 +125,21 @@ def main() -> None:
                 copy = Path(scratch) / "checkpoint"
                 shutil.copytree(run / "checkpoint", copy)
                 learner = learner_class("ours").load(copy)
-            root = learner.world.make_many(learner.hierarchy.root, 1, **learner.config["env"])[0]
-            composed = [play(learner, root, seed)[0] for seed in seeds]
+            successes, towers = composed(learner, seeds)
             columns = []
             for i in range(n):
                 node = f"{task}-place-{i}"
                 if node not in learner.agents:  # not learned yet: the composed agent runs its template
                     columns.append("not learned".rjust(17))
                     continue
-                env = learner.world.make_many(node, 1, **learner.config["env"])[0]
-                results = [play(learner, env, seed, node)[:2] for seed in seeds]
-                won = [steps for success, steps in results if success]
+                envs = learner.world.make_many(node, len(seeds), **learner.config["env"])
+                won = [episode.steps for episode in rollout(envs, agents(learner, node), seeds) if episode.success]
                 median = f"{statistics.median(won):.0f}" if won else "-"
                 columns.append(f"{len(won) / len(seeds):.2f} ({median})".rjust(17))
-            order, ends = [], []
-            for seed in seeds:
-                in_order, timed_out = placements(learner, root, seed)
-                order += in_order
-                ends += timed_out
+            order = [taken for tower in towers for taken in tower.in_order]
+            ends = [end for tower in towers for end in tower.ends]
             timeouts = [near for ran_out, near in ends if ran_out]
-            print(f"{run.name.removeprefix('seed'):>4}  {learner.env_steps:>9,}  {np.mean(composed):8.2f}  "
+            print(f"{run.name.removeprefix('seed'):>4}  {learner.env_steps:>9,}  {np.mean(successes):8.2f}  "
                   + "  ".join(columns) + f"  {np.mean(order):8.2f}  {len(timeouts) / max(len(ends), 1):8.2f}  "
                   + (f"{np.mean(timeouts):12.2f}" if timeouts else f"{'-':>12}"))  # fmt: skip
         print()
