@@ -67,18 +67,19 @@ def _check_learner_tables(family: str, world: str, by_learner: Any) -> None:
     Only the learners named are imported: a run of one learner imports no other learner's dependencies.
     """
     names = sorted(learner_names())
-    fits = isinstance(by_learner, dict) and all(isinstance(values, dict) for values in by_learner.values())
-    wrong = [] if not fits else [n for n in by_learner if n not in names or family not in _families(n)]
-    if fits and not wrong:
-        return
-    of_family = ", ".join(n for n in names if family in _families(n)) or "none"
-    if not fits:
+
+    def of_family() -> str:  # for the error only: it imports every learner
+        return ", ".join(n for n in names if family in _families(n)) or "none"
+
+    if not isinstance(by_learner, dict) or not all(isinstance(values, dict) for values in by_learner.values()):
         raise ValueError(
-            f"{family}/{world}: 'learners' must hold one table per learner, [learners.NAME]; NAME one of: {of_family}"
+            f"{family}/{world}: 'learners' must hold one table per learner, [learners.NAME]; NAME one of: {of_family()}"
         )
-    raise ValueError(
-        f"{family}/{world}: [learners.{wrong[0]}] names no learner of the {family} family; valid: {of_family}"
-    )
+    for name in by_learner:
+        if name not in names or family not in _families(name):
+            raise ValueError(
+                f"{family}/{world}: [learners.{name}] names no learner of the {family} family; valid: {of_family()}"
+            )
 
 
 def _families(learner: str) -> tuple[str, ...]:
