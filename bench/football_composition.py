@@ -18,6 +18,11 @@ steps.  ``--ovi-runs`` reads ovi's checkpoints from another folder laid out the 
 (``football-TASK/ovi/seedS/checkpoint``): a copy of its checkpoint taken as it passed ours' 2.1M steps, or ovi
 trained with ``--budget 2100000``, compares the two at the same budget (a run keeps only its last checkpoint, and
 ovi's budget is twice ours).
+
+A second table says what each level learned on, per seed and learner: the primitive steps of its own
+transitions and its gradient steps.  Every step of a game is a step of level 1's, but only those under the
+attack are the attack's: an attack that learns in the composed game learns on fewer steps than one that
+learns on its own env for as long.
 """
 
 from __future__ import annotations
@@ -53,6 +58,7 @@ def main() -> None:
             + "  ".join(f"{a} + {b}".rjust(11) for a, b in PAIRINGS)
         )
         totals: dict[tuple[str, str], list[float]] = {pairing: [] for pairing in PAIRINGS}
+        learned: list[tuple[str, dict]] = []  # (seed, each learner's [level 1, attack] agents)
         for run in sorted(folder.glob("ours/seed*")):
             seed = run.name.removeprefix("seed")
             checkpoints = {name: folders[name] / name / f"seed{seed}" / "checkpoint" for name in ("ours", "ovi")}
@@ -73,6 +79,7 @@ def main() -> None:
             scorer.agents = agents["ours"]
             steps = [learners[name].env_steps for name in ("ours", "ovi")]
             print(f"{seed:>4}  {steps[0]:>10,}  {steps[1]:>10,}  " + "  ".join(f"{s:11.2f}" for s in scores))
+            learned.append((seed, {name: [agents[name][node] for node in (top, attack)] for name in agents}))
         if not any(totals.values()):
             raise SystemExit(
                 f"no seed has both an ours checkpoint under {folders['ours']} and an ovi one under {folders['ovi']} "
@@ -80,6 +87,14 @@ def main() -> None:
             )
         means = [statistics.mean(values) for values in totals.values()]
         print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
+        # What each level learned on: the primitive steps of its own transitions (a level learns every
+        # learn_every of them), and its gradient steps.
+        print("what each level learned on: its steps (gradient steps)")
+        names = [f"{name} {level}" for name in ("ours", "ovi") for level in ("level 1", "attack")]
+        print(f"{'seed':>4}  " + "  ".join(name.rjust(22) for name in names))
+        for seed, levels in learned:
+            cells = [f"{a.steps:,} ({a.optimizer.steps:,})" for name in ("ours", "ovi") for a in levels[name]]
+            print(f"{seed:>4}  " + "  ".join(cell.rjust(22) for cell in cells))
         print()
 
 
