@@ -252,6 +252,7 @@ def _figure(figure: dict[str, str], entry: dict[str, Any]) -> str:
     row = board.summary(entry)
     final = board.format_interval(row["final"], row["final_low"], row["final_high"])
     name = entry["protocol"].get("metric_name", "success")
+    final += f"; {_per_seed(entry)}"
     if figure["measure"] in ("episodes", "steps"):
         column = f"{figure['measure']}_to_threshold"
         if row[column] is None:
@@ -261,6 +262,14 @@ def _figure(figure: dict[str, str], entry: dict[str, Any]) -> str:
     if figure["measure"] == "levels":
         return f"see the level curves below; final {name} {final}"
     return f"final {name} {final}"
+
+
+def _per_seed(entry: dict[str, Any]) -> str:
+    """Each seed's final metric, in seed order: the figures a reader checks the interval and the notes against."""
+    metric = entry["protocol"]["metric"]
+    runs = sorted(entry["runs"], key=lambda run: run["seed"])
+    values = ", ".join("-" if run["final"][metric] is None else f"{run['final'][metric]:.2f}" for run in runs)
+    return f"seeds {', '.join(str(run['seed']) for run in runs)}: {values}"
 
 
 def _across_tasks(found: Sequence[dict[str, Any]], folder: Path) -> list[str]:

@@ -112,6 +112,15 @@ def test_a_figure_met_by_some_seeds_shows_the_final_metric_beside_the_median():
     assert board.format_interval(summary["final"], summary["final_low"], summary["final_high"]) in cell
 
 
+def test_a_figure_lists_each_seed_s_final_metric_in_seed_order():
+    entry = records.load(board.ENTRIES / "stacking" / "stack-3" / "ours.json")
+    entry["runs"] = entry["runs"][::-1]  # the order of the file is not the seeds'
+    cell = reproduce._measured({"measure": "final"}, entry)
+    runs = sorted(entry["runs"], key=lambda run: run["seed"])
+    seeds = ", ".join(str(run["seed"]) for run in runs)
+    assert cell.endswith(f"; seeds {seeds}: " + ", ".join(f"{run['final']['success']:.2f}" for run in runs))
+
+
 def test_the_anchors_cover_every_task_of_every_world_a_suite_compares():
     anchors = reproduce.anchors()
     assert dict(anchors.agents) == {board.FLOOR: "ot_bench.agents:random_agent",
