@@ -462,6 +462,42 @@ class FootballGames:
         self._pack(games)  # the spaces' bodies where the games put them
         self._step_spaces(games.tolist(), substeps=0)
 
+    def snapshot(self, game: int) -> dict[str, np.ndarray]:
+        """Game ``game``'s state now (every array of :data:`_STATE`, its row), for :meth:`restore`."""
+        return {name: np.array(getattr(self, name)[game]) for name in _STATE}
+
+    def restore(self, game: int, state: dict[str, Any]) -> None:
+        """Put game ``game``, just reset, in ``state`` (a :meth:`snapshot` of a game of this scenario).
+
+        Its random numbers are the reset's seed's from the snapshot's step on (a game's noise is indexed by its
+        step): restored with its own game's seed, it plays on as that game did but for pymunk's contact impulses
+        of the last step, which start afresh (a difference of float rounding, until the game's chaos grows it).
+        The episode starts there: the team then in possession is the one whose loss of the ball ends it.
+        """
+        missing, unknown = sorted(set(_STATE) - set(state)), sorted(set(state) - set(_STATE))
+        if missing or unknown:
+            raise ValueError(
+                f"not a football snapshot: missing {missing or 'nothing'}, unknown {unknown or 'nothing'}; "
+                "take one with snapshot()"
+            )
+        for name in _STATE:
+            row = getattr(self, name)[game]
+            value = np.asarray(state[name])
+            if np.shape(row) != value.shape:
+                raise ValueError(
+                    f"snapshot field {name!r} has shape {value.shape}, this scenario's games {np.shape(row)}: "
+                    f"a snapshot of another scenario ({self.scenario.name!r} has {self.n} players)"
+                )
+        if bool(state["done"]) or int(state["steps"]) >= self.scenario.steps:
+            raise ValueError("the snapshot is of a finished game: nothing to play from it")
+        for name in _STATE:
+            getattr(self, name)[game] = state[name]
+        owner, last = int(self.owner[game]), int(self.last_touch_team[game])
+        self.starting_team[game] = self.team[owner] if owner >= 0 else last
+        self.tick += 1
+        self._pack(np.array([game]))
+        self._step_spaces([game], substeps=0)
+
     def _build_space(self) -> pymunk.Space:
         space = pymunk.Space()
         space.collision_slop = _PHYSICS["collision_slop"]

@@ -148,7 +148,10 @@ class FootballTeamEnv(gym.Env):
 
     ## Starting State
 
-    The left team's kickoff from the 4-2-3-1 (or the scenario's positions).
+    The left team's kickoff from the 4-2-3-1 (or the scenario's positions);
+    with ``reset(options={"state": env.snapshot()})``, the game where the
+    snapshot was taken (an attack then ends when the team that has the ball
+    there loses it).
 
     ## Episode End
 
@@ -221,11 +224,23 @@ class FootballTeamEnv(gym.Env):
         return game.owner_team == LEFT or (game.owner < 0 and game.last_touch_team == LEFT)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[Any, dict]:
+        """A new episode from ``seed``: the kickoff (or the scenario's start), or with ``options={"state": s}``
+        the game where :meth:`snapshot` took ``s``, from there on with ``seed``'s random numbers."""
         super().reset(seed=seed)
         if seed is None:
             seed = int(self.np_random.integers(2**31))
+        state = (options or {}).get("state")
+        if state is not None and not isinstance(state, dict):
+            raise TypeError(f"options['state'] must be a snapshot() of a football game (a dict), got {type(state)}")
         self.match.reset_games([self.index], [seed])
+        if state is not None:
+            self.play.games.restore(self.index, state)
         return self._observe(self.play.observe()), self._info()
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The game's state now (players, ball, sticky actions, set piece, clock and score), for
+        ``reset(options={"state": ...})``: an episode that starts where this one is."""
+        return self.play.games.snapshot(self.index)
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
         return self._play(self.checked(action))

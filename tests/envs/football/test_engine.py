@@ -178,6 +178,52 @@ def test_same_seed_same_game_and_another_seed_another():
     assert not np.array_equal(first, trajectory(8))
 
 
+def test_a_snapshot_restored_with_the_games_seed_plays_on_as_the_game_did():
+    def steps(env, count):
+        return np.array([env.step(play(env))[0] for _ in range(count)])
+
+    env = FootballTeamEnv("hard")
+    env.reset(seed=5)
+    steps(env, 150)  # mid-game: players moving, the ball in play
+    snapshot = env.snapshot()
+    ahead = steps(env, 200)
+    other = FootballTeamEnv("hard")
+    _, info = other.reset(seed=5, options={"state": snapshot})
+    assert other.game.steps == 150 and info["score"] == tuple(snapshot["score"])
+    restored = steps(other, 200)
+    # pymunk's contact impulses of the last step are not state: they start afresh, a difference of float rounding
+    # at first (a field left out of the snapshot, the players' fatigue or sticky directions, is 1e-4 in 2 steps)
+    np.testing.assert_allclose(restored[:10], ahead[:10], rtol=0, atol=1e-5)
+    assert not np.allclose(restored, ahead, rtol=0, atol=1e-5)  # then the game's chaos takes over
+    other.reset(seed=5, options={"state": snapshot})
+    np.testing.assert_array_equal(steps(other, 200), restored)  # but a restored game is as deterministic as any
+
+
+def test_a_snapshot_restores_into_a_game_of_a_batch_and_bad_ones_are_refused():
+    from ot_bench.envs.football.team import FootballTeamEnvs
+
+    lone = FootballTeamEnv("easy")
+    lone.reset(seed=1)
+    for _ in range(80):
+        lone.step(play(lone))
+    snapshot = lone.snapshot()
+    batch = FootballTeamEnvs(3, difficulty="easy")
+    for index, env in enumerate(batch):
+        env.reset(seed=index)
+    first = batch[0].snapshot()
+    observation, _ = batch[2].reset(seed=4, options={"state": snapshot})
+    np.testing.assert_array_equal(observation, FootballTeamEnv("easy").reset(seed=4, options={"state": snapshot})[0])
+    assert all(np.array_equal(value, first[key]) for key, value in batch[0].snapshot().items())  # others untouched
+    with pytest.raises(ValueError, match=r"not a football snapshot: missing .*'ball'"):
+        lone.reset(seed=0, options={"state": {k: v for k, v in snapshot.items() if k != "ball"}})
+    with pytest.raises(ValueError, match="a snapshot of another scenario"):
+        FootballTeamEnv("easy", scenario="academy_empty_goal").reset(seed=0, options={"state": snapshot})
+    with pytest.raises(ValueError, match="finished game"):
+        lone.reset(seed=0, options={"state": {**snapshot, "done": np.array(True)}})
+    with pytest.raises(TypeError, match="must be a snapshot"):
+        lone.reset(seed=0, options={"state": [1, 2]})
+
+
 def test_random_play_stays_sane_for_100k_steps():
     match = Match("full_game", "easy", (11, 11))
     match.reset(0)

@@ -5,7 +5,7 @@ import pytest
 
 from ot_bench.envs.football import FootballExpert, FootballTeamEnv
 from ot_bench.envs.football.expert import goal_differences
-from ot_bench.envs.football.templates import GOAL, template
+from ot_bench.envs.football.templates import GOAL, play, template
 from ot_bench.registry import make, resolve
 from ot_bench.wrappers import OptionPolicy, compose
 
@@ -85,6 +85,25 @@ def test_the_attack_task_ends_when_the_ball_is_lost_or_a_goal_scored():
         _, _, terminated, _, info = env.step(np.zeros(11, dtype=np.int64))  # standing still loses the ball
         steps += 1
     assert steps < 3000 and not info["is_success"] and not env.in_possession()
+
+
+def test_an_attack_from_a_games_state_ends_when_the_team_loses_the_ball():
+    game = FootballTeamEnv("hard")
+    game.reset(seed=2)
+    while game.in_possession():  # our kickoff: play on until the opponents have the ball,
+        game.step(np.zeros(11, dtype=np.int64))
+    while game.game.owner_team != 0:  # then until we win it back: where level 1 calls the attack
+        game.step(play(game))
+    state = game.snapshot()
+    attack = FootballTeamEnv("hard", task="attack")
+    attack.reset(seed=0, options={"state": state})
+    assert attack.game.steps == state["steps"] > 0 and attack.in_possession()
+    np.testing.assert_array_equal(attack.game.position, state["position"])
+    terminated, steps = False, 0
+    while not terminated:
+        _, _, terminated, _, info = attack.step(np.zeros(11, dtype=np.int64))  # standing still loses it
+        steps += 1
+    assert not info["is_success"] and not attack.in_possession() and steps < 3000 - state["steps"]
 
 
 def test_a_composed_agent_acts_on_the_raw_env_with_eleven_actions():
