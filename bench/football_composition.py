@@ -34,6 +34,7 @@ from pathlib import Path
 from ot_bench.evaluation import EVALUATION_SEEDS, PerEpisode, evaluate
 from ot_bench.learners import learner_class
 from ot_bench.registry import resolve
+from ot_bench.stats import bootstrap_difference_ci
 
 PAIRINGS = (("ours", "ours"), ("ovi", "ovi"), ("ours", "ovi"), ("ovi", "ours"))  # (level 1's learner, attack's)
 
@@ -87,6 +88,12 @@ def main() -> None:
             )
         means = [statistics.mean(values) for values in totals.values()]
         print(f"{'mean':>4}  {'':>10}  {'':>10}  " + "  ".join(f"{m:11.2f}" for m in means))
+        # Seeds, not games, are the noise that decides a comparison of two learners: resample them.
+        difference, low, high = bootstrap_difference_ci(totals[("ours", "ours")], totals[("ovi", "ovi")])
+        print(
+            f"ours - ovi (their own agents): {difference:+.2f}, 95% bootstrap interval over the seeds "
+            f"[{low:+.2f}, {high:+.2f}]"
+        )
         # What each level learned on: the primitive steps of its own transitions (a level learns every
         # learn_every of them), and its gradient steps.
         print("what each level learned on: its steps (gradient steps)")
