@@ -474,22 +474,7 @@ class FootballGames:
         of the last step, which start afresh (a difference of float rounding, until the game's chaos grows it).
         The episode starts there: the team then in possession is the one whose loss of the ball ends it.
         """
-        missing, unknown = sorted(set(_STATE) - set(state)), sorted(set(state) - set(_STATE))
-        if missing or unknown:
-            raise ValueError(
-                f"not a football snapshot: missing {missing or 'nothing'}, unknown {unknown or 'nothing'}; "
-                "take one with snapshot()"
-            )
-        for name in _STATE:
-            row = getattr(self, name)[game]
-            value = np.asarray(state[name])
-            if np.shape(row) != value.shape:
-                raise ValueError(
-                    f"snapshot field {name!r} has shape {value.shape}, this scenario's games {np.shape(row)}: "
-                    f"a snapshot of another scenario ({self.scenario.name!r} has {self.n} players)"
-                )
-        if bool(state["done"]) or int(state["steps"]) >= self.scenario.steps:
-            raise ValueError("the snapshot is of a finished game: nothing to play from it")
+        self.check_snapshot(state)
         for name in _STATE:
             getattr(self, name)[game] = state[name]
         owner, last = int(self.owner[game]), int(self.last_touch_team[game])
@@ -497,6 +482,24 @@ class FootballGames:
         self.tick += 1
         self._pack(np.array([game]))
         self._step_spaces([game], substeps=0)
+
+    def check_snapshot(self, state: dict[str, Any]) -> None:
+        """Raise a ValueError saying what is wrong unless ``state`` is a snapshot of a live game of this scenario."""
+        missing, unknown = sorted(set(_STATE) - set(state)), sorted(set(state) - set(_STATE))
+        if missing or unknown:
+            raise ValueError(
+                f"not a football snapshot: missing {missing or 'nothing'}, unknown {unknown or 'nothing'}; "
+                "take one with snapshot()"
+            )
+        for name in _STATE:
+            shape, value = getattr(self, name).shape[1:], np.asarray(state[name])
+            if shape != value.shape:
+                raise ValueError(
+                    f"snapshot field {name!r} has shape {value.shape}, this scenario's games {shape}: "
+                    f"a snapshot of another scenario ({self.scenario.name!r} has {self.n} players)"
+                )
+        if bool(state["done"]) or int(state["steps"]) >= self.scenario.steps:
+            raise ValueError("the snapshot is of a finished game: nothing to play from it")
 
     def _build_space(self) -> pymunk.Space:
         space = pymunk.Space()

@@ -216,6 +216,7 @@ def test_a_snapshot_restores_into_a_game_of_a_batch_and_bad_ones_are_refused():
     assert all(np.array_equal(value, first[key]) for key, value in batch[0].snapshot().items())  # others untouched
     with pytest.raises(ValueError, match=r"not a football snapshot: missing .*'ball'"):
         lone.reset(seed=0, options={"state": {k: v for k, v in snapshot.items() if k != "ball"}})
+    assert lone.game.steps == 80  # a refused state leaves the game as it was
     with pytest.raises(ValueError, match="a snapshot of another scenario"):
         FootballTeamEnv("easy", scenario="academy_empty_goal").reset(seed=0, options={"state": snapshot})
     with pytest.raises(ValueError, match="finished game"):
