@@ -484,7 +484,9 @@ class FootballGames:
         self._step_spaces([game], substeps=0)
 
     def check_snapshot(self, state: dict[str, Any]) -> None:
-        """Raise a ValueError saying what is wrong unless ``state`` is a snapshot of a live game of this scenario."""
+        """Raise an error saying what is wrong unless ``state`` is a snapshot of a live game of this scenario."""
+        if not isinstance(state, dict):
+            raise TypeError(f"options['state'] must be a snapshot() of a football game (a dict), got {type(state)}")
         missing, unknown = sorted(set(_STATE) - set(state)), sorted(set(state) - set(_STATE))
         if missing or unknown:
             raise ValueError(

@@ -231,8 +231,6 @@ class FootballTeamEnv(gym.Env):
             seed = int(self.np_random.integers(2**31))
         state = (options or {}).get("state")
         if state is not None:  # checked before the reset: a refused state leaves the game as it was
-            if not isinstance(state, dict):
-                raise TypeError(f"options['state'] must be a snapshot() of a football game (a dict), got {type(state)}")
             self.play.games.check_snapshot(state)
         self.match.reset_games([self.index], [seed])
         if state is not None:
