@@ -343,6 +343,39 @@ def _episodes_behind(found: Sequence[dict[str, Any]], suite: Suite, methods: Seq
 FOOTBALL_DEMO = ["demo", "football/hard", "--seed", "2", "--max-steps", "300", "--quiet"]  # a seed with goals
 
 
+def _compute(found: Sequence[dict[str, Any]]) -> list[str]:
+    """The page's compute section: per suite on the leaderboard, its entries' runs' training time and commits,
+    so that what a rerun costs is measured (each run records its runtime) and its provenance is one line."""
+    lines = [
+        "", "## Compute", "",
+        "Per suite of `ot-bench reproduce`, from its entries' runs: their training time (evaluations and "
+        "checkpoints included) summed over the runs, the longest run, and the least wall clock on the machine "
+        "the runs record (one run per core, as `--jobs` runs them: the core time over the cores, and at least "
+        "the longest run). The commits are those the runs ran at.", "",
+        "| suite | entries | runs | commits | core time | longest run | wall clock, at least | machine |",
+        "|---" * 8 + "|",
+    ]  # fmt: skip
+    for suite in suites().values():
+        if suite.entries is not None:  # not on the leaderboard
+            continue
+        entries = [e for e in found if e["task"] in suite.task_ids and e["method"] in suite.learners]
+        runs = [run for entry in entries for run in entry["runs"]]
+        timed = [run["runtime_s"] for run in runs if run.get("runtime_s")]
+        if not timed:
+            lines.append(f"| {suite.name} | {len(entries)} | {len(runs)} | - | - | - | - | - |")
+            continue
+        commits = ", ".join(sorted({run.get("commit", "")[:7] or "?" for run in runs}))
+        cores = sorted({(run.get("hardware") or {}).get("cpus") for run in runs} - {None})
+        core_time, longest = sum(timed), max(timed)
+        wall = max(core_time / cores[0], longest) if len(cores) == 1 else None
+        machine = f"{', '.join(map(str, cores))} cores" if cores else "?"
+        lines.append(
+            f"| {suite.name} | {len(entries)} | {len(runs)} | {commits} | {_duration(core_time)} | "
+            f"{_duration(longest)} | {_duration(wall) if wall is not None else '-'} | {machine} |"
+        )
+    return lines
+
+
 def _football_as_it_plays(folder: Path) -> list[str]:
     """The page's football GIF, made by the demo command it names: 30 s of the scripted team against the hard AI."""
     from ot_bench.cli import main
@@ -413,6 +446,7 @@ def results_page(found: Sequence[dict[str, Any]], folder: str | os.PathLike, nam
         image = Path("plots") / f"levels-{task.replace('/', '-')}.png"
         plot_levels([e for e in found if e["task"] == task], task, folder / image)
         lines += ["", f"### `{task}`", "", f"![level curves of {task}]({image.as_posix()})"]
+    lines += _compute(found)
     lines += _football_as_it_plays(folder)
     page = folder / name
     with atomic_write(page, "w") as f:

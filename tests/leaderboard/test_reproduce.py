@@ -48,6 +48,24 @@ def test_a_suite_is_trained_submitted_and_written_up(tmp_path):
     found, _ = records.collect([entries])
     page = reproduce.results_page(found, tmp_path / "page").read_text()
     assert "## Table 6 (Craft)" in page and "| `craft/make-bridge` | ours |" in page and "no entry yet" in page
+    assert "\n## Compute\n" in page and "\n| craft | 0 | 0 | - | - | - | - | - |\n" in page  # get-wood is no suite's
+
+
+def test_the_compute_section_sums_each_suite_s_runs_and_names_their_commits():
+    def run(seconds: float, commit: str, cpus: int = 2) -> dict:
+        return {"runtime_s": seconds, "commit": commit * 40, "hardware": {"cpus": cpus}}
+
+    found = [
+        {"task": "craft/make-bridge", "method": "ours", "runs": [run(3600, "a"), run(1800, "a")]},
+        {"task": "craft/get-gold", "method": "ovi", "runs": [run(600, "b")]},
+        {"task": "craft/get-gold", "method": "random", "runs": [run(10**6, "c")]},  # an anchor: no suite's learner
+        {"task": "stacking/stack-3", "method": "hac", "runs": [run(7200, "d", 2), run(7200, "d", 16)]},
+    ]
+    rows = {line.split(" | ")[0]: line for line in reproduce._compute(found) if line.startswith("| ")}
+    # 6,000 s of core time on 2 cores: 3,000 s, but no less than the longest run's 3,600 s
+    assert rows["| craft"] == "| craft | 2 | 3 | aaaaaaa, bbbbbbb | 100 minutes | 60 minutes | 60 minutes | 2 cores |"
+    assert rows["| stacking"] == "| stacking | 1 | 2 | ddddddd | 4.0 hours | 2.0 hours | - | 2, 16 cores |"
+    assert rows["| football"] == "| football | 0 | 0 | - | - | - | - | - |"
 
 
 def test_an_entry_s_notes_give_the_measured_speed_and_how_long_the_paper_s_budget_would_take(tmp_path):
