@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import datetime
 import os
+import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -260,8 +261,41 @@ def _figure(figure: dict[str, str], entry: dict[str, Any]) -> str:
         reached = f"{board.format_count(row[column])} {figure['measure']} (median, {row['reached']} seeds reached)"
         return f"{reached}; final {name} {final}"  # with some seeds short of it, the median alone flatters
     if figure["measure"] == "levels":
-        return f"see the level curves below; final {name} {final}"
+        return f"final {name} {final}; each level as evaluated: {_levels(entry)} (the curves: below)"
     return f"final {name} {final}"
+
+
+def _levels(entry: dict[str, Any]) -> str:
+    """Each level of the task's hierarchy as the entry's runs evaluated it in its own env: on how many seeds it
+    reached the protocol's threshold, at what step of the run (median), the others' best, and where it never
+    began (a bottom-up learner begins a level once those below it are learned)."""
+    world, name = resolve(entry["task"])
+    threshold, runs = entry["protocol"]["threshold"], entry["runs"]
+    described = []
+    for number, level in enumerate(world.hierarchy(name).levels, 1):
+        for node in level:
+            reached, best = [], []
+            for run in runs:
+                points = [p for p in run.get("levels") or [] if p["task"] == node.task and p["success"] is not None]
+                first = next((p["env_steps"] for p in points if p["success"] >= threshold), None)
+                if first is not None:
+                    reached.append(first)
+                elif points:
+                    best.append(max(p["success"] for p in points))
+            text = f"{node.task} (level {number})"
+            if not reached and not best:
+                described.append(f"{text} not begun")
+                continue
+            text += f" {threshold:g} on {len(reached)} of {len(runs)} seeds"
+            if reached:
+                text += f" (median at step {board.format_count(statistics.median(reached))})"
+            if best:
+                span = f"{min(best):.2f}" if min(best) == max(best) else f"{min(best):.2f}-{max(best):.2f}"
+                text += f", best {span} on {len(best)}"
+            if len(reached) + len(best) < len(runs):
+                text += f", not begun on {len(runs) - len(reached) - len(best)}"
+            described.append(text)
+    return "; ".join(described)
 
 
 def _per_seed(entry: dict[str, Any]) -> str:

@@ -193,3 +193,21 @@ def test_the_page_has_a_multi_agent_section_with_every_method_per_task(tmp_path)
     assert row.endswith("| - | - | - | - |")  # no learner's entry given
     assert "cells (every count among its tasks): random 200, scripted-expert 200." in section  # the protocol's
     assert "arXiv:2103.01955" in section and section.count("\n| `football/") == 9
+
+
+def test_a_level_figure_gives_each_level_as_the_runs_evaluated_it():
+    def point(task: str, steps: int, success: float | None) -> dict:
+        return {"task": task, "env_steps": steps, "success": success, "episodes": 0, "level": 0, "train_success": 0}
+
+    runs = [  # get gold's hierarchy: get gold; make bridge; get iron, get wood
+        {"levels": [point("get-iron", 5000, 0.5), point("get-iron", 10000, 0.9), point("get-wood", 15000, 0.95),
+                    point("make-bridge", 20000, 0.4), point("make-bridge", 25000, 0.6)]},
+        {"levels": [point("get-iron", 5000, None), point("get-iron", 30000, 0.93), point("get-wood", 40000, 0.7)]},
+        {"levels": []},
+    ]  # fmt: skip
+    entry = {"task": "craft/get-gold", "protocol": {"threshold": 0.9}, "runs": runs}
+    assert reproduce._levels(entry) == (
+        "get-gold (level 1) not begun; make-bridge (level 2) 0.9 on 0 of 3 seeds, best 0.60 on 1, not begun on 2; "
+        "get-iron (level 3) 0.9 on 2 of 3 seeds (median at step 20,000), not begun on 1; "
+        "get-wood (level 3) 0.9 on 1 of 3 seeds (median at step 15,000), best 0.70 on 1, not begun on 1"
+    )
