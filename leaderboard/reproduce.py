@@ -267,19 +267,22 @@ def _figure(figure: dict[str, str], entry: dict[str, Any]) -> str:
 
 def _levels(entry: dict[str, Any]) -> str:
     """Each level of the task's hierarchy as the entry's runs evaluated it in its own env: on how many seeds it
-    reached the protocol's threshold, at what step of the run (median), the others' best, and where it never
-    began (a bottom-up learner begins a level once those below it are learned)."""
+    reached the protocol's threshold, when (the median step of the run, and of the level's own learning: from its
+    first evaluation), the others' best, and where it never began (a bottom-up learner begins a level once those
+    below it are learned, a top-down one once those above it are)."""
     world, name = resolve(entry["task"])
     threshold, runs = entry["protocol"]["threshold"], entry["runs"]
     described = []
     for number, level in enumerate(world.hierarchy(name).levels, 1):
         for node in level:
-            reached, best = [], []
+            reached, after, best = [], [], []
             for run in runs:
-                points = [p for p in run.get("levels") or [] if p["task"] == node.task and p["success"] is not None]
+                evaluated = [p for p in run.get("levels") or [] if p["task"] == node.task]
+                points = [p for p in evaluated if p["success"] is not None]
                 first = next((p["env_steps"] for p in points if p["success"] >= threshold), None)
                 if first is not None:
                     reached.append(first)
+                    after.append(first - evaluated[0]["env_steps"])
                 elif points:
                     best.append(max(p["success"] for p in points))
             text = f"{node.task} (level {number})"
@@ -288,7 +291,8 @@ def _levels(entry: dict[str, Any]) -> str:
                 continue
             text += f" {threshold:g} on {len(reached)} of {len(runs)} seeds"
             if reached:
-                text += f" (median at step {board.format_count(statistics.median(reached))})"
+                at, since = (board.format_count(statistics.median(steps)) for steps in (reached, after))
+                text += f" (median: at step {at}, {since} steps after its first evaluation)"
             if best:
                 span = f"{min(best):.2f}" if min(best) == max(best) else f"{min(best):.2f}-{max(best):.2f}"
                 text += f", best {span} on {len(best)}"

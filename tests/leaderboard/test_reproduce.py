@@ -208,6 +208,7 @@ def test_a_level_figure_gives_each_level_as_the_runs_evaluated_it():
     entry = {"task": "craft/get-gold", "protocol": {"threshold": 0.9}, "runs": runs}
     assert reproduce._levels(entry) == (
         "get-gold (level 1) not begun; make-bridge (level 2) 0.9 on 0 of 3 seeds, best 0.60 on 1, not begun on 2; "
-        "get-iron (level 3) 0.9 on 2 of 3 seeds (median at step 20,000), not begun on 1; "
-        "get-wood (level 3) 0.9 on 1 of 3 seeds (median at step 15,000), best 0.70 on 1, not begun on 1"
+        "get-iron (level 3) 0.9 on 2 of 3 seeds (median: at step 20,000, 15,000 steps after its first evaluation), "
+        "not begun on 1; get-wood (level 3) 0.9 on 1 of 3 seeds (median: at step 15,000, 0 steps after its first "
+        "evaluation), best 0.70 on 1, not begun on 1"
     )
