@@ -4,7 +4,8 @@ Each cell is one ``ot-bench train`` process with one thread (so a pool of N
 cells keeps N cores busy, no more; ``torch_threads`` lets torch use more)
 writing ``OUT/WORLD-TASK/LEARNER/seedS``.
 A cell whose run is finished at the asked budget is skipped; an interrupted
-one, or one finished at a smaller budget, resumes from its checkpoint.  With
+one, or one finished at a smaller budget, resumes from its checkpoint.  A
+failed cell's whole error output is kept in its folder (``error.log``).  With
 ``backend="ray"`` the same cells run as Ray tasks (``pip install
 ot-bench[ray]``; ``ray.init(address=...)``): the workers need ot-bench
 installed and ``OUT`` on a file system they share.
@@ -21,11 +22,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+from .io import atomic_write
 from .learners import ENVIRONMENT as LEARNERS_ENVIRONMENT
 from .learners import check_task, learner_class, portable_spec
 from .registry import resolve
 
 BACKENDS = ("local", "ray")
+ERROR_LOG = "error.log"  # in a failed cell's run folder: the run's whole error output
 
 
 @dataclass(frozen=True)
@@ -70,7 +73,7 @@ class Cell:
 class Result:
     cell: Cell
     status: str  # "skipped" (already done), "trained", or "failed"
-    message: str = ""  # the last line of the run's output, or its error
+    message: str = ""  # the last line of the run's output, or of its error output (all of it in ERROR_LOG)
 
 
 def grid(
@@ -110,8 +113,18 @@ def run_cell(cell: Cell) -> Result:
         told = [environment.get(LEARNERS_ENVIRONMENT, ""), f"{cell.learner}={cell.learner_spec}"]
         environment[LEARNERS_ENVIRONMENT] = ",".join(filter(None, told))
     finished = subprocess.run(cell.command(), env=environment, capture_output=True, text=True)
-    lines = (finished.stdout if finished.returncode == 0 else finished.stderr).strip().splitlines()
-    return Result(cell, "trained" if finished.returncode == 0 else "failed", lines[-1] if lines else "")
+    log = cell.out / ERROR_LOG
+    if finished.returncode == 0:
+        log.unlink(missing_ok=True)  # an earlier attempt's
+        lines = finished.stdout.strip().splitlines()
+        return Result(cell, "trained", lines[-1] if lines else "")
+    # a crash's last line is rarely all of it (a native library's abort names its source line last): keep it all
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_write(log, "w") as f:
+        f.write(finished.stderr)
+    lines = finished.stderr.strip().splitlines()
+    last = lines[-1] if lines else f"exit code {finished.returncode}"
+    return Result(cell, "failed", f"{last} (its whole error output: {log})")
 
 
 def sweep(

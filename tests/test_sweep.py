@@ -68,6 +68,12 @@ def test_a_failing_run_is_reported_and_the_sweep_goes_on(tmp_path, config):
     results = sweep(cells, jobs=2)
     assert [r.status for r in results] == ["failed", "trained"]
     assert "unknown settings ['no_such_setting']" in results[0].message
+    log = tmp_path / "bad" / "error.log"  # all of the error output, not its last line only
+    assert results[0].message.endswith(f"(its whole error output: {log})")
+    assert "unknown settings ['no_such_setting']" in log.read_text() and not (tmp_path / "good" / "error.log").exists()
+    broken.unlink()  # the bad cell, once its config is mended, trains and drops the earlier attempt's log
+    assert run_cell(Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "bad", config)).status == "trained"
+    assert not log.exists()
 
 
 def test_the_sweep_command_runs_the_grid_and_says_what_it_left_out(tmp_path, config, capsys):
