@@ -16,6 +16,7 @@ the seed of :meth:`FootballGame.reset`.
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -124,6 +125,19 @@ def _direct_calls() -> tuple[Any, Any, Any, Any] | None:
 
 
 _DIRECT = _direct_calls()
+
+
+def _empty(spaces: Iterable[pymunk.Space | None]) -> None:
+    """Takes every shape and body out of ``spaces``, so that each is freed on its own.
+
+    pymunk frees a space, its bodies and their shapes in whatever order the
+    garbage collector meets them, and a shape still in its space when its body
+    was freed first aborts the process (Chipmunk's cpSpaceRemoveShape reads the
+    freed body): a rare crash, at no fixed step.
+    """
+    for space in spaces:
+        if space is not None:
+            space.remove(*space.shapes, *space.bodies)
 
 
 @dataclass(frozen=True)
@@ -400,6 +414,7 @@ class FootballGames:
         # pymunk: per game a space; every body's position and velocity pass through one array, in the space's body
         # order (players, the ball, the posts' static body), set before its step and read back after.
         self.spaces: list[pymunk.Space | None] = [None] * games
+        weakref.finalize(self, _empty, self.spaces)  # before the garbage collector frees them, in its own order
         self._bodies = np.zeros((games, n + 2, 4))
         self._set_buffers = []
         for game in range(games):
@@ -438,6 +453,7 @@ class FootballGames:
         self.tick += 1
         self._noise.seed(games.tolist(), seeds)
         for game in games.tolist():
+            _empty(self.spaces[game : game + 1])
             self.spaces[game] = self._build_space()
             self._handles[game] = getattr(self.spaces[game], "_space", None)
         for name in ("steps", "score", "direction", "tired", "stun", "cooldown", "ball", "ball_velocity", "velocity"):

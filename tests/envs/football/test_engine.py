@@ -1,5 +1,7 @@
 """The football game's rules, physics and determinism, on the pure engine and the adapters."""
 
+import gc
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,7 @@ from ot_bench.envs.football.engine import (
     THROW_IN,
     Events,
     FootballGame,
+    FootballGames,
 )
 from ot_bench.envs.football.match import Match
 from ot_bench.envs.football.observation import Observer, observation_space
@@ -241,3 +244,17 @@ def test_random_play_stays_sane_for_100k_steps():
         assert abs(game.ball[0]) <= 1.0 + 1e-9 and abs(game.ball[1]) <= 0.42 + 1e-9 and game.ball[2] >= 0
         if game.done:
             match.reset(int(rng.integers(1000)))
+
+
+def test_a_games_spaces_are_emptied_before_they_are_dropped():
+    # pymunk frees a dropped space's bodies and shapes in the garbage collector's order; a shape freed after its
+    # body while still in the space aborts the process, so the engine empties each space before letting it go
+    games = FootballGames("academy_3_vs_1_with_keeper", n_games=2)
+    games.reset(seeds=[0, 1])
+    replaced, kept = games.spaces
+    games.reset(games=[0], seeds=[2])  # a new game in the first space's place
+    assert not replaced.shapes and not replaced.bodies and len(kept.bodies) == games.n + 2
+    games.cycle = games  # dropped in a reference cycle: freed by the garbage collector, not at its last reference
+    del games
+    gc.collect()
+    assert not kept.shapes and not kept.bodies
