@@ -17,8 +17,10 @@ steps (every agent's primitive steps).
 Every ``eval_every`` steps the greedy choice of templates plays the evaluation
 seeds on the task's Gymnasium env, with primitive actions
 (:class:`~ot_bench.agent_options.AgentOptionsPolicy`, :func:`ot_bench.evaluation.evaluate`).
-A checkpoint holds the network, its memory, the generators and the counters; a
-resumed run starts a fresh episode, seeded from the run's generator.
+A checkpoint holds the network, its memory, the generators, the counters and
+the training episode in progress (its seed, the choices made, the options
+running: :class:`~ot_bench.baselines.checkpoint.EpisodeLog`); a resumed run
+plays that episode again to where it was, and goes on as the uninterrupted run.
 """
 
 from __future__ import annotations
@@ -75,6 +77,8 @@ class AgentOptionsLearner(SinglePolicyLearner):
         dqn = {key: self.config[key] for key in DQNConfig.__dataclass_fields__ if key in self.config}
         self.dqn = SMDPDQN(inputs, len(self.templates), DQNConfig.from_dict(dqn), seed)
         self.rng = np.random.default_rng(seed)  # training episodes' seeds and exploration
+        self._episode = checkpoint.EpisodeLog()  # the training episode in progress, for a checkpoint taken in it
+        self._started: dict[str, tuple[np.ndarray, int]] = {}  # agent -> (its input, the option it runs)
         self._eval_envs: list[gym.Env] = []
 
     @classmethod
@@ -99,20 +103,24 @@ class AgentOptionsLearner(SinglePolicyLearner):
 
     def learn(self, budget: int, callback: Callback | None = None) -> AgentOptionsLearner:
         """Episodes of the task, each agent's transitions stored as its options end, until ``budget`` steps."""
-        env, dqn = self.env, self.dqn
+        env, dqn, log = self.env, self.dqn, self._episode
         while self.env_steps < budget:
-            observations, infos = env.reset(seed=int(self.rng.integers(2**31)))
-            started: dict[str, tuple[np.ndarray, int]] = {}  # agent -> (its input, the option it runs)
-            before = 0
+            if log.running:  # resumed from a checkpoint taken in this episode: play it again to where it was
+                observations, infos = log.replay(env)
+            else:
+                log.start(int(self.rng.integers(2**31)))
+                observations, infos = env.reset(seed=log.seed)
+                self._started = {}
+            started = self._started
+            before = env.elapsed_steps
             while env.agents:
                 deciding = [agent for agent in env.agents if infos[agent]["deciding"]]
                 inputs = [self._input(agent, observations[agent]) for agent in deciding]
                 masks = [infos[agent]["action_mask"].astype(bool) for agent in deciding]
                 choices = dqn.choose_many(inputs, masks, dqn.epsilon, [self.rng] * len(deciding))
                 started.update(zip(deciding, zip(inputs, choices, strict=True), strict=True))
-                observations, rewards, terminations, truncations, infos = env.step(
-                    dict(zip(deciding, choices, strict=True))
-                )
+                log.add(dict(zip(deciding, choices, strict=True)))
+                observations, rewards, terminations, truncations, infos = env.step(log.actions[-1])
                 for agent, info in infos.items():
                     if not info["deciding"]:
                         continue
@@ -130,6 +138,7 @@ class AgentOptionsLearner(SinglePolicyLearner):
                     self._evaluate(callback)
             dqn.end_episode()
             self.episodes += 1
+            log.end()
         return self
 
     def _evaluate(self, callback: Callback | None) -> None:
@@ -139,12 +148,18 @@ class AgentOptionsLearner(SinglePolicyLearner):
         self._record_score(evaluate(agent, self._eval_envs, self._eval_seeds), callback)
 
     def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "dqn": self.dqn.state_dict(), "rng": checkpoint.generator_state(self.rng)}
+        return {
+            **super().state_dict(), "dqn": self.dqn.state_dict(), "rng": checkpoint.generator_state(self.rng),
+            "episode": self._episode.state_dict(),
+            "started": {agent: [inputs, option] for agent, (inputs, option) in self._started.items()},
+        }  # fmt: skip
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.dqn.load_state_dict(state["dqn"])
         checkpoint.set_generator_state(self.rng, state["rng"])
+        self._episode.load_state_dict(state["episode"])
+        self._started = {agent: (inputs, option) for agent, (inputs, option) in state["started"].items()}
 
 
 class OursAgents(AgentOptionsLearner):

@@ -150,3 +150,53 @@ def _restore(target: np.ndarray, rows: np.ndarray) -> None:
         target[...] = rows
     else:
         target[: len(rows)] = rows
+
+
+# -- episodes in progress --------------------------------------------------------------------------
+
+
+class EpisodeLog:
+    """A training episode in progress, kept as what started it and the actions taken since.
+
+    An env's state cannot be copied in general, but the worlds are deterministic
+    given the reset's seed (or, for a reset without one, the env's generator as
+    it was) and the actions.  So a checkpoint keeps this log, and a resumed run
+    plays the episode again (:meth:`replay`) to where it was and goes on as the
+    uninterrupted run would have.
+    """
+
+    def __init__(self) -> None:
+        self.running = False
+        self.seed: int | None = None
+        self.generator: dict[str, Any] | None = None  # the env's np_random before a reset without a seed
+        self.actions: list[Any] = []
+
+    def start(self, seed: int | None, generator: dict[str, Any] | None = None) -> None:
+        """A new episode, reset with ``seed`` (where that is None, from the env's generator in state ``generator``)."""
+        self.running, self.seed, self.generator, self.actions = True, seed, generator, []
+
+    def add(self, action: Any) -> None:
+        self.actions.append(action)
+
+    def end(self) -> None:
+        self.running, self.seed, self.generator, self.actions = False, None, None, []
+
+    def replay(self, env: Any) -> tuple[Any, Any]:
+        """Play the logged episode again on ``env`` (a Gymnasium env or a PettingZoo parallel one): the last
+        observation and info it gave, those of its reset where no action was taken yet."""
+        if not self.running:
+            raise ValueError("no episode in progress to replay")
+        seed, generator, actions = self.seed, self.generator, list(self.actions)  # env's own log may restart
+        if seed is None and generator is not None:
+            env.unwrapped.np_random.bit_generator.state = generator
+        observation, info = env.reset(seed=seed)
+        for action in actions:
+            observation, _, _, _, info = env.step(action)
+        return observation, info
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"running": self.running, "seed": self.seed, "generator": self.generator, "actions": self.actions}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.running, self.seed, self.generator = state["running"], state["seed"], state["generator"]
+        self.actions = list(state["actions"])

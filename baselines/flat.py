@@ -9,10 +9,13 @@ algorithm and its arguments are data (``configs/flat/<world>.toml``).
 Every ``eval_every`` environment steps the greedy policy plays the evaluation
 seeds (an sb3 callback, so the exploration schedule spans the whole budget).
 Checkpoints hold the networks' and optimizers' tensors, the replay buffer's
-arrays and the counters as JSON, never a pickle.  A resumed run continues
-from its checkpoint with a fresh episode (sb3 cannot restore an episode in
-progress), so its curve after the resume point is not that of an
-uninterrupted run; the learning schedule is the same.
+arrays, the counters and the generators as JSON, never a pickle, and the
+training episode in progress (how it was reset and the actions since:
+:class:`~ot_bench.baselines.checkpoint.EpisodeLog`).  They are written between
+sb3's rollouts, where its state is whole: an evaluation falls within one, and
+the callback that checkpoints is called once the rollout is learned from.  A
+resumed run plays the episode again to where it was and goes on as the
+uninterrupted run.
 """
 
 from __future__ import annotations
@@ -49,7 +52,8 @@ class FlatLearner(SinglePolicyLearner):
         algorithm = self.config["algorithm"]
         if algorithm not in ALGORITHMS:
             raise ValueError(f"unknown algorithm {algorithm!r}; valid algorithms: {', '.join(ALGORITHMS)}")
-        self.env = self._make_env()
+        self._episode = checkpoint.EpisodeLog()  # the training episode in progress, for a checkpoint taken in it
+        self.env = _Logged(self._make_env(), self._episode)
         self._eval_envs: Sequence[gym.Env] = []  # the protocol's evaluation episodes, played at once
         arguments = dict(self.config["arguments"])
         if self.config["hindsight"]:
@@ -66,7 +70,9 @@ class FlatLearner(SinglePolicyLearner):
         """Train until ``budget`` environment steps in all (a resumed learner counts its earlier steps)."""
         remaining = budget - self.model.num_timesteps
         if remaining > 0:
-            self.model.learn(remaining, callback=_Evaluations(self, callback), reset_num_timesteps=False)
+            evaluations = _Evaluations(self, callback)
+            self.model.learn(remaining, callback=evaluations, reset_num_timesteps=False)
+            evaluations.report()
         self.env_steps, self.episodes = self.model.num_timesteps, self.model._episode_num
         return self
 
@@ -101,6 +107,8 @@ class FlatLearner(SinglePolicyLearner):
             "variables": {name: _attribute(model, name) for name in model._get_torch_save_params()[1]},
             "buffer": checkpoint.buffer_state(model.replay_buffer),
             "counters": {name: getattr(model, name) for name in COUNTERS if hasattr(model, name)},
+            "action_space_rng": checkpoint.generator_state(model.action_space.np_random),  # random actions
+            "episode": self._episode.state_dict(),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -112,8 +120,14 @@ class FlatLearner(SinglePolicyLearner):
         checkpoint.set_buffer_state(model.replay_buffer, state["buffer"])
         for name, value in state["counters"].items():
             setattr(model, name, value)
-        # A fresh episode, seeded from the run's seed and progress so that resuming twice gives the same run.
-        model.env.seed(self.seed * 1_000_003 + model.num_timesteps)
+        checkpoint.set_generator_state(model.action_space.np_random, state["action_space_rng"])
+        self._episode.load_state_dict(state["episode"])
+        if self._episode.running:  # the episode played again to where it was: sb3 goes on from its last observation
+            vector_env = model.env
+            observation, _ = self._episode.replay(vector_env.envs[0])
+            vector_env._save_obs(0, observation)
+            model._last_obs = vector_env._obs_from_buf()
+            model._last_episode_starts = np.array([not self._episode.actions])
 
 
 class _EvaluationPolicy:
@@ -147,18 +161,53 @@ class _EvaluationPolicy:
 
 
 class _Evaluations(BaseCallback):
-    """sb3's hook after every environment step: evaluate when the next evaluation is due."""
+    """sb3's hook after every environment step: evaluate when the next evaluation is due.
+
+    The learner's callback (which may checkpoint) hears of an evaluation at the start of the next rollout, once
+    sb3 has stored the step's transition and learned from the rollout: there, its state is whole.
+    """
 
     def __init__(self, learner: FlatLearner, callback: Callback | None) -> None:
         super().__init__()
         self.learner, self.user_callback = learner, callback
+        self.unreported: list[dict[str, Any]] = []
 
     def _on_step(self) -> bool:
         learner = self.learner
         if self.model.num_timesteps >= learner._next_eval:
             learner._next_eval += learner.config["eval_every"]
-            learner._evaluate(self.user_callback)
+            learner._evaluate(None)
+            self.unreported.append(learner.curve[-1])
         return True
+
+    def _on_rollout_start(self) -> None:
+        self.report()
+
+    def report(self) -> None:
+        """The evaluations since the last report, to the learner's callback."""
+        points, self.unreported = self.unreported, []
+        for point in points:
+            if self.user_callback is not None:
+                self.user_callback(self.learner, point)
+
+
+class _Logged(gym.Wrapper):
+    """The training env, its episode in progress kept in ``log`` (how it was reset, the actions since)."""
+
+    def __init__(self, env: gym.Env, log: checkpoint.EpisodeLog) -> None:
+        super().__init__(env)
+        self.log = log
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict]:
+        if options is not None:
+            raise ValueError("flat-dqn's training env is reset without options")
+        generator = self.env.unwrapped.np_random.bit_generator.state if seed is None else None
+        self.log.start(seed, generator)
+        return self.env.reset(seed=seed)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict]:
+        self.log.add(action.copy() if isinstance(action, np.ndarray) else action)
+        return self.env.step(action)
 
 
 def _attribute(model: BaseAlgorithm, dotted: str) -> Any:

@@ -18,8 +18,10 @@ one-hot; the actor still acts on the agent's own observation.
 Every ``eval_every`` steps the greedy shared policy plays the evaluation seeds
 on the task's Gymnasium env (the dict of agents, :func:`ot_bench.evaluation.evaluate`).
 Hyperparameters: ``configs/ippo/<world>.toml``.  A checkpoint holds the
-network, the optimizer, the generators and the counters; a resumed run starts
-fresh episodes (seeded from the run's generator), as flat-dqn's does.
+network, the optimizer, the generators, the counters, the rollout so far and
+each env's episode in progress (its seed and actions:
+:class:`~ot_bench.baselines.checkpoint.EpisodeLog`); a resumed run plays those
+episodes again to where they were, and goes on as the uninterrupted run.
 """
 
 from __future__ import annotations
@@ -109,6 +111,9 @@ class IPPO(SinglePolicyLearner):
         self.rng = np.random.default_rng(seed)  # the training episodes' seeds
         self.updates = 0
         self._observations: np.ndarray | None = None  # (envs, agents, inputs) of the running episodes
+        self._episodes = [checkpoint.EpisodeLog() for _ in self.envs]  # each env's, for a checkpoint taken in them
+        self._rollout = self._new_rollout()
+        self._rollout_step = 0  # the rollout's steps taken so far
         self._eval_envs: list[gym.Env] = []
 
     # -- acting -------------------------------------------------------------------------------------------
@@ -138,8 +143,17 @@ class IPPO(SinglePolicyLearner):
         return self
 
     def _reset(self, index: int) -> np.ndarray:
-        observations, _ = self.envs[index].reset(seed=int(self.rng.integers(2**31)))
+        self._episodes[index].start(int(self.rng.integers(2**31)))
+        observations, _ = self.envs[index].reset(seed=self._episodes[index].seed)
         return self._inputs(observations)
+
+    def _new_rollout(self) -> dict[str, torch.Tensor]:
+        """The rollout's tensors, ``(steps, envs, agents)``, and ``next_done``: the agents' after its last step."""
+        c = self.config
+        shape = (c["num_steps"], c["num_envs"], len(self.agents))
+        rollout = {key: torch.zeros(shape) for key in ("actions", "logprobs", "rewards", "dones", "values")}
+        return {**rollout, "inputs": torch.zeros((*shape, self.network.actor[0].in_features)),
+                "next_done": torch.zeros(shape[1:])}  # fmt: skip
 
     # -- learning -----------------------------------------------------------------------------------------
 
@@ -148,17 +162,20 @@ class IPPO(SinglePolicyLearner):
         c = self.config
         n_envs, n_steps, n_agents = c["num_envs"], c["num_steps"], len(self.agents)
         shape = (n_steps, n_envs, n_agents)
-        inputs = torch.zeros((*shape, self.network.actor[0].in_features))
-        actions, logprobs, rewards, dones, values = (torch.zeros(shape) for _ in range(5))
+        rollout = self._rollout
+        inputs, actions, logprobs, rewards, dones, values = (
+            rollout[key] for key in ("inputs", "actions", "logprobs", "rewards", "dones", "values")
+        )
         if self._observations is None:
             self._observations = np.stack([self._reset(i) for i in range(n_envs)])
-        next_obs, next_done = torch.from_numpy(self._observations), torch.zeros((n_envs, n_agents))
+        next_obs, next_done = torch.from_numpy(self._observations), rollout["next_done"]
 
-        while self.env_steps < budget:
-            if c["anneal_lr"]:  # linearly to 0 over the budget
+        # A rollout begun (a checkpoint taken in it) is played to its end and learned from, as it would have been.
+        while self.env_steps < budget or self._rollout_step > 0:
+            if c["anneal_lr"] and self._rollout_step == 0:  # linearly to 0 over the budget
                 self.optimizer.param_groups[0]["lr"] = max(1.0 - self.env_steps / budget, 0.0) * c["learning_rate"]
 
-            for step in range(n_steps):
+            for step in range(self._rollout_step, n_steps):
                 inputs[step], dones[step] = next_obs, next_done
                 with torch.no_grad():
                     action, logprob, _, value = self.network.get_action_and_value(
@@ -170,19 +187,20 @@ class IPPO(SinglePolicyLearner):
                 chosen = action.view(n_envs, n_agents).tolist()
                 observations, ended = self._observations, np.zeros(n_envs, dtype=bool)
                 for index, env in enumerate(self.envs):
-                    following, reward, terminated, truncated, _ = env.step(
-                        dict(zip(self.agents, chosen[index], strict=True))
-                    )
+                    self._episodes[index].add(dict(zip(self.agents, chosen[index], strict=True)))
+                    following, reward, terminated, truncated, _ = env.step(self._episodes[index].actions[-1])
                     rewards[step, index] = torch.tensor([reward[agent] for agent in self.agents])
                     ended[index] = all(terminated.values()) or all(truncated.values())
                     observations[index] = self._reset(index) if ended[index] else self._inputs(following)
                 self.env_steps += n_envs
                 self.episodes += int(ended.sum())
                 next_obs = torch.from_numpy(observations)
-                next_done = torch.from_numpy(np.repeat(ended[:, None], n_agents, axis=1).astype(np.float32))
+                next_done[:] = torch.from_numpy(np.repeat(ended[:, None], n_agents, axis=1).astype(np.float32))
+                self._rollout_step = step + 1
                 if self.env_steps >= self._next_eval:
                     self._next_eval += c["eval_every"]
                     self._evaluate(callback)
+            self._rollout_step = 0
 
             # Advantages by GAE, per (env, agent), bootstrapped from the value after the rollout.
             with torch.no_grad():
@@ -251,6 +269,9 @@ class IPPO(SinglePolicyLearner):
             "optimizer": self.optimizer.state_dict(),
             "rng": checkpoint.generator_state(self.rng),
             "updates": self.updates,
+            "episodes_running": [log.state_dict() for log in self._episodes],
+            "rollout": self._rollout,
+            "rollout_step": self._rollout_step,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -259,7 +280,14 @@ class IPPO(SinglePolicyLearner):
         self.optimizer.load_state_dict(state["optimizer"])
         checkpoint.set_generator_state(self.rng, state["rng"])
         self.updates = state["updates"]
-        self._observations = None  # fresh episodes, seeded from the restored generator
+        for log, kept in zip(self._episodes, state["episodes_running"], strict=True):
+            log.load_state_dict(kept)
+        for key, tensor in state["rollout"].items():
+            self._rollout[key].copy_(tensor)
+        self._rollout_step = state["rollout_step"]
+        if all(log.running for log in self._episodes):  # the envs' episodes, played again to where they were
+            replayed = [log.replay(env)[0] for log, env in zip(self._episodes, self.envs, strict=True)]
+            self._observations = np.stack([self._inputs(observations) for observations in replayed])
 
 
 class MAPPO(IPPO):

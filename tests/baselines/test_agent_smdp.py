@@ -74,20 +74,30 @@ def test_the_greedy_policy_plays_on_the_gymnasium_env_the_episode_the_wrapper_pl
     ]
 
 
-def test_the_same_seed_gives_the_same_run_and_a_checkpoint_resumes_the_same_way_twice(tmp_path):
+def test_the_same_seed_gives_the_same_run():
     runs = []
     for _ in range(2):
         learner = make_learner("ovi", TASK, FAST, seed=2)
         learner.learn(300)
         runs.append((learner.curve, parameters(learner)))
     assert runs[0][0] == runs[1][0] and np.array_equal(runs[0][1], runs[1][1]) and len(runs[0][0]) == 1
-    learner.save(tmp_path / "checkpoint")
-    resumed = []
-    for _ in range(2):
-        run = type(learner).load(tmp_path / "checkpoint")
-        assert np.array_equal(parameters(run), parameters(learner))
-        resumed.append(run.learn(600))
-    assert resumed[0].curve == resumed[1].curve and np.array_equal(parameters(resumed[0]), parameters(resumed[1]))
+
+
+@pytest.mark.parametrize("name", ["ours", "ovi"])
+def test_a_checkpoint_taken_in_an_episode_resumes_as_the_uninterrupted_run(name, tmp_path):
+    whole = make_learner(name, TASK, FAST, seed=2).learn(1_200)
+
+    def save_at_the_second_evaluation(learner, point):  # as ot-bench train does, in the middle of an episode
+        if len(learner.curve) == 2:
+            learner.save(tmp_path / "checkpoint")
+
+    make_learner(name, TASK, FAST, seed=2).learn(1_200, save_at_the_second_evaluation)
+    resumed = type(whole).load(tmp_path / "checkpoint")
+    assert resumed._episode.running and resumed._episode.actions and len(resumed.curve) == 2
+    resumed.learn(1_200)
+    assert resumed.curve == whole.curve and len(whole.curve) == 4
+    assert (resumed.episodes, resumed.env_steps) == (whole.episodes, whole.env_steps)
+    assert np.array_equal(parameters(resumed), parameters(whole))
 
 
 def test_ot_bench_train_runs_ovi_on_a_multi_agent_task(tmp_path, capsys):

@@ -1,5 +1,6 @@
 """ippo: parameter-shared PPO on the multi-agent football tasks: offered as a learner, the same run for the same
-seed, checkpoints that resume the same way twice, `ot-bench train` through the CLI, a single-agent task refused."""
+seed, a checkpoint that resumes as the uninterrupted run, `ot-bench train` through the CLI, a single-agent task
+refused."""
 
 import json
 
@@ -62,17 +63,25 @@ def test_the_batch_is_every_agent_of_every_env_and_the_network_sees_the_agent(mo
     assert rows[:, 115:].tolist() == np.eye(n_agents).tolist()
 
 
-def test_a_checkpoint_resumes_the_same_way_every_time(tmp_path):
-    learner = IPPO(TASK, FAST, seed=3)
-    learner.learn(128)
-    learner.save(tmp_path / "checkpoint")
+@pytest.mark.parametrize("learner_class", [IPPO, MAPPO])
+def test_a_checkpoint_taken_in_a_rollout_resumes_as_the_uninterrupted_run(learner_class, tmp_path):
+    config = {**FAST, "eval_every": 48}  # evaluations (and ot-bench train's checkpoints) within rollouts of 64 steps
+    whole = learner_class(TASK, config, seed=3).learn(256)
+
+    def save_at_the_second_evaluation(learner, point):
+        if len(learner.curve) == 2:
+            learner.save(tmp_path / "checkpoint")
+
+    learner_class(TASK, config, seed=3).learn(256, save_at_the_second_evaluation)
     resumed = []
     for _ in range(2):  # one after the other: loading restores the global generators the learner samples from
-        run = IPPO.load(tmp_path / "checkpoint")
-        assert np.array_equal(parameters(run), parameters(learner)) and run.env_steps == 128
+        run = learner_class.load(tmp_path / "checkpoint")
+        assert run.env_steps == 96 and run._rollout_step == 16 and all(log.actions for log in run._episodes)
         resumed.append(run.learn(256))
-    assert resumed[0].curve == resumed[1].curve and np.array_equal(parameters(resumed[0]), parameters(resumed[1]))
-    assert len(resumed[0].curve) == 2
+    for run in resumed:
+        assert run.curve == whole.curve and len(whole.curve) == 5
+        assert (run.episodes, run.updates) == (whole.episodes, whole.updates)
+        assert np.array_equal(parameters(run), parameters(whole))
 
 
 def test_a_single_agent_task_is_refused_naming_the_multi_agent_ones():

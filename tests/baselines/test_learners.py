@@ -89,6 +89,32 @@ def test_flat_dqn_checkpoint_round_trip_and_resume(tmp_path):
     assert again.curve == loaded.curve  # resuming is deterministic too
 
 
+SMALL_SAC = {"learning_starts": 100, "batch_size": 32, "buffer_size": 2_000, "policy_kwargs": {"net_arch": [32, 32]}}
+
+
+@pytest.mark.parametrize(
+    ("task", "config", "budget"),
+    [
+        ("craft/get-wood", {"eval_every": 1_000, "eval_episodes": 3}, 3_000),  # DQN, its random actions among them
+        ("stacking/stack-1", {"eval_every": 130, "eval_episodes": 2, "arguments": SMALL_SAC}, 390),  # SAC + HER
+    ],
+)
+def test_flat_dqn_resumed_from_a_checkpoint_in_an_episode_gives_the_uninterrupted_run(task, config, budget, tmp_path):
+    whole = make_learner("flat-dqn", task, config, seed=2).learn(budget)
+
+    def save_at_the_second_evaluation(learner, point):  # as ot-bench train does
+        if len(learner.curve) == 2:
+            learner.save(tmp_path / "checkpoint")
+
+    make_learner("flat-dqn", task, config, seed=2).learn(budget, save_at_the_second_evaluation)
+    resumed = LEARNERS["flat-dqn"].load(tmp_path / "checkpoint")
+    assert resumed._episode.running and resumed._episode.actions  # taken in an episode
+    resumed.learn(budget)
+    assert resumed.curve == whole.curve and len(whole.curve) == 3 and resumed.episodes == whole.episodes
+    before, after = whole.model.policy.state_dict(), resumed.model.policy.state_dict()
+    assert all(torch.equal(before[key], after[key]) for key in before)
+
+
 def test_flat_dqn_is_deterministic():
     config = {"eval_every": 1_000, "eval_episodes": 3}
     runs = [make_learner("flat-dqn", "craft/get-wood", config, seed=s).learn(2_000).curve for s in (5, 5)]
