@@ -158,8 +158,9 @@ class AgentOptionsLearner(SinglePolicyLearner):
         super().load_state_dict(state)
         self.dqn.load_state_dict(state["dqn"])
         checkpoint.set_generator_state(self.rng, state["rng"])
-        self._episode.load_state_dict(state["episode"])
-        self._started = {agent: (inputs, option) for agent, (inputs, option) in state["started"].items()}
+        if "episode" in state:  # an older checkpoint kept no episode: it resumes with a fresh one, as then
+            self._episode.load_state_dict(state["episode"])
+            self._started = {agent: (inputs, option) for agent, (inputs, option) in state["started"].items()}
 
 
 class OursAgents(AgentOptionsLearner):

@@ -120,6 +120,9 @@ class FlatLearner(SinglePolicyLearner):
         checkpoint.set_buffer_state(model.replay_buffer, state["buffer"])
         for name, value in state["counters"].items():
             setattr(model, name, value)
+        if "episode" not in state:  # an older checkpoint kept no episode: it resumes with a fresh one, as then
+            model.env.seed(self.seed * 1_000_003 + model.num_timesteps)
+            return
         checkpoint.set_generator_state(model.action_space.np_random, state["action_space_rng"])
         self._episode.load_state_dict(state["episode"])
         if self._episode.running:  # the episode played again to where it was: sb3 goes on from its last observation

@@ -280,6 +280,8 @@ class IPPO(SinglePolicyLearner):
         self.optimizer.load_state_dict(state["optimizer"])
         checkpoint.set_generator_state(self.rng, state["rng"])
         self.updates = state["updates"]
+        if "rollout" not in state:  # an older checkpoint kept no rollout: it resumes with fresh episodes, as then
+            return
         for log, kept in zip(self._episodes, state["episodes_running"], strict=True):
             log.load_state_dict(kept)
         for key, tensor in state["rollout"].items():

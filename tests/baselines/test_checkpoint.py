@@ -7,7 +7,7 @@ import pytest
 import torch
 from torch import nn
 
-from ot_bench.baselines import checkpoint
+from ot_bench.baselines import LEARNERS, checkpoint, make_learner
 
 
 def test_a_nested_state_comes_back_as_it_was(tmp_path):
@@ -65,3 +65,27 @@ def test_a_folder_without_a_checkpoint_or_with_an_old_one_is_refused(tmp_path):
     (tmp_path / "learner.json").write_text("{}")  # the format before state.json and tensors.pt
     with pytest.raises(ValueError, match="checkpoint of an older ot-bench"):
         checkpoint.read(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("name", "task", "config", "added"),
+    [
+        ("flat-dqn", "craft/get-wood", {"eval_every": 500, "eval_episodes": 2}, ("episode", "action_space_rng")),
+        ("ippo", "football/academy-pass-and-shoot-with-keeper-agents",
+         {"num_envs": 2, "num_steps": 32, "eval_every": 48, "eval_episodes": 2, "eval_envs": 2, "update_epochs": 1},
+         ("episodes_running", "rollout", "rollout_step")),
+        ("ovi", "football/academy-3-vs-1-with-keeper-agents",
+         {"eval_every": 150, "eval_episodes": 2, "eval_envs": 2, "learn_every": 100, "gradient_steps": 1},
+         ("episode", "started")),
+    ],
+)  # fmt: skip
+def test_a_checkpoint_from_before_episodes_were_kept_resumes_with_a_fresh_episode(name, task, config, added, tmp_path):
+    first = make_learner(name, task, config, seed=1).learn(300)
+    first.save(tmp_path / "checkpoint")
+    state = json.loads((tmp_path / "checkpoint" / checkpoint.STATE).read_text())
+    assert set(added) <= set(state)
+    for key in added:  # as an earlier ot-bench wrote it
+        del state[key]
+    (tmp_path / "checkpoint" / checkpoint.STATE).write_text(json.dumps(state))
+    resumed = LEARNERS[name].load(tmp_path / "checkpoint").learn(1_000)
+    assert resumed.env_steps >= 1_000 and len(resumed.curve) > len(first.curve)
