@@ -7,7 +7,9 @@ back with ``torch.load(weights_only=True)``) and everything else in
 ``state.json`` (tables keyed by numbers, an optimizer's state, go whole to
 ``tensors.pt``), in one atomically replaced directory; :func:`read` returns the
 same nested dict.  The helpers turn what the learners hold (stable-baselines3's
-replay buffers, numpy and torch generators) into such state and back.
+replay buffers, numpy and torch generators) into such state and back, and
+:class:`EpisodeLog` keeps a training episode in progress so that a resumed run
+can play it again to where it was.
 """
 
 from __future__ import annotations
@@ -186,7 +188,8 @@ class EpisodeLog:
         observation and info it gave, those of its reset where no action was taken yet."""
         if not self.running:
             raise ValueError("no episode in progress to replay")
-        seed, generator, actions = self.seed, self.generator, list(self.actions)  # env's own log may restart
+        # Copied first: an env that keeps this log as it plays (flat-dqn's) starts it afresh on the reset.
+        seed, generator, actions = self.seed, self.generator, list(self.actions)
         if seed is None and generator is not None:
             env.unwrapped.np_random.bit_generator.state = generator
         observation, info = env.reset(seed=seed)
