@@ -1,8 +1,10 @@
-"""`ot-bench train`: a run directory that resumes to the uninterrupted curve; bad input is one line, exit 2."""
+"""`ot-bench train`: a run directory that resumes to the uninterrupted curve, killed at any point; bad input is one
+line, exit 2."""
 
 import json
 import os
 import subprocess
+import time
 
 import pytest
 
@@ -108,3 +110,30 @@ def test_checkpoints_come_at_most_every_checkpoint_every_seconds(tmp_path, confi
     assert train("--budget", "3000", "--out", str(out), "--config", str(config_file), "--checkpoint-every", every) == 0
     evaluations = len((out / "curve.csv").read_text().splitlines()) - 1
     assert evaluations >= 3 and len(written) == (evaluations + 1 if saves.startswith("each") else 1)
+
+
+@pytest.mark.parametrize(
+    ("task", "learner", "config", "budget"),
+    [
+        ("craft/get-wood", "flat-dqn", {"eval_every": 1_000, "eval_episodes": 3}, 6_000),  # between sb3's rollouts
+        ("football/academy-3-vs-1-with-keeper-agents", "mappo",  # within a rollout and the envs' episodes
+         {"eval_every": 1_500, "eval_episodes": 2, "eval_envs": 2, "num_envs": 2, "num_steps": 64}, 9_000),
+    ],
+)  # fmt: skip
+def test_a_run_killed_in_an_episode_resumes_to_the_uninterrupted_curve(tmp_path, task, learner, config, budget):
+    short = tmp_path / "short.json"
+    short.write_text(json.dumps(config))
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    command = ["ot-bench", "train", task, "--learner", learner, "--budget", str(budget), "--config", str(short)]
+    environment = {**os.environ, "TQDM_DISABLE": "1"}
+    subprocess.run([*command, "--out", str(whole)], check=True, env=environment, capture_output=True)
+    run = subprocess.Popen([*command, "--out", str(killed), "--checkpoint-every", "0"], env=environment,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    curve = killed / "curve.csv"
+    while run.poll() is None and not (curve.exists() and len(curve.read_text().splitlines()) >= 3):
+        time.sleep(0.05)
+    run.kill()  # after the second evaluation's checkpoint, most likely in the middle of an episode
+    run.wait()
+    assert not (killed / "metrics.json").exists()
+    subprocess.run([*command, "--out", str(killed), "--resume"], check=True, env=environment, capture_output=True)
+    assert curve.read_bytes() == (whole / "curve.csv").read_bytes()
