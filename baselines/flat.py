@@ -70,6 +70,8 @@ class FlatLearner(SinglePolicyLearner):
         """Train until ``budget`` environment steps in all (a resumed learner counts its earlier steps)."""
         remaining = budget - self.model.num_timesteps
         if remaining > 0:
+            if self.model._last_obs is None and self._episode.running:  # loaded from a checkpoint taken in it
+                self._play_episode_again()
             evaluations = _Evaluations(self, callback)
             self.model.learn(remaining, callback=evaluations, reset_num_timesteps=False)
             evaluations.report()
@@ -125,12 +127,14 @@ class FlatLearner(SinglePolicyLearner):
             return
         checkpoint.set_generator_state(model.action_space.np_random, state["action_space_rng"])
         self._episode.load_state_dict(state["episode"])
-        if self._episode.running:  # the episode played again to where it was: sb3 goes on from its last observation
-            vector_env = model.env
-            observation, _ = self._episode.replay(vector_env.envs[0])
-            vector_env._save_obs(0, observation)
-            model._last_obs = vector_env._obs_from_buf()
-            model._last_episode_starts = np.array([not self._episode.actions])
+
+    def _play_episode_again(self) -> None:
+        """The checkpoint's episode played again to where it was: sb3 goes on from its last observation."""
+        model, vector_env = self.model, self.model.env
+        observation, _ = self._episode.replay(vector_env.envs[0])
+        vector_env._save_obs(0, observation)
+        model._last_obs = vector_env._obs_from_buf()
+        model._last_episode_starts = np.array([not self._episode.actions])
 
 
 class _EvaluationPolicy:
@@ -189,8 +193,8 @@ class _Evaluations(BaseCallback):
     def report(self) -> None:
         """The evaluations since the last report, to the learner's callback."""
         points, self.unreported = self.unreported, []
-        for point in points:
-            if self.user_callback is not None:
+        if self.user_callback is not None:
+            for point in points:
                 self.user_callback(self.learner, point)
 
 

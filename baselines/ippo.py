@@ -166,8 +166,11 @@ class IPPO(SinglePolicyLearner):
         inputs, actions, logprobs, rewards, dones, values = (
             rollout[key] for key in ("inputs", "actions", "logprobs", "rewards", "dones", "values")
         )
-        if self._observations is None:
-            self._observations = np.stack([self._reset(i) for i in range(n_envs)])
+        if self._observations is None:  # new episodes, or those of a checkpoint played again to where they were
+            self._observations = np.stack([
+                self._inputs(log.replay(env)[0]) if log.running else self._reset(i)
+                for i, (log, env) in enumerate(zip(self._episodes, self.envs, strict=True))
+            ])  # fmt: skip
         next_obs, next_done = torch.from_numpy(self._observations), rollout["next_done"]
 
         # A rollout begun (a checkpoint taken in it) is played to its end and learned from, as it would have been.
@@ -287,9 +290,6 @@ class IPPO(SinglePolicyLearner):
         for key, tensor in state["rollout"].items():
             self._rollout[key].copy_(tensor)
         self._rollout_step = state["rollout_step"]
-        if all(log.running for log in self._episodes):  # the envs' episodes, played again to where they were
-            replayed = [log.replay(env)[0] for log, env in zip(self._episodes, self.envs, strict=True)]
-            self._observations = np.stack([self._inputs(observations) for observations in replayed])
 
 
 class MAPPO(IPPO):
