@@ -29,6 +29,7 @@ from gymnasium import spaces
 from stable_baselines3 import DQN, SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 
 from ot_bench.evaluation import PerEpisode, evaluate
 from ot_bench.options import Choice
@@ -61,6 +62,8 @@ class FlatLearner(SinglePolicyLearner):
             arguments["replay_buffer_kwargs"] = dict(self.config["hindsight_arguments"])
         policy = "MultiInputPolicy" if isinstance(self.env.observation_space, spaces.Dict) else "MlpPolicy"
         self.model = ALGORITHMS[algorithm](policy, self.env, seed=seed, device="cpu", verbose=0, **arguments)
+        # a logger of its own: sb3's default one makes an empty SB3-<time> folder in the temp dir at every learn()
+        self.model.set_logger(Logger(folder=None, output_formats=[]))
         self._discrete = isinstance(self.env.action_space, spaces.Discrete)
 
     def _make_env(self) -> gym.Env:

@@ -1,5 +1,7 @@
 """Every reference learner on every world it applies to: smoke runs, checkpoints, and what each one promises."""
 
+import tempfile
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -113,6 +115,13 @@ def test_flat_dqn_resumed_from_a_checkpoint_in_an_episode_gives_the_uninterrupte
     assert resumed.curve == whole.curve and len(whole.curve) == 3 and resumed.episodes == whole.episodes
     before, after = whole.model.policy.state_dict(), resumed.model.policy.state_dict()
     assert all(torch.equal(before[key], after[key]) for key in before)
+
+
+def test_flat_dqn_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # sb3's default logger makes its folder there
+    learner = make_learner("flat-dqn", "craft/get-wood", {"eval_every": 500, "eval_episodes": 2}, seed=0)
+    learner.learn(600).learn(1_200)  # twice: sb3 configures its logger at every learn()
+    assert learner.env_steps >= 1_200 and list(tmp_path.iterdir()) == []
 
 
 def test_flat_dqn_is_deterministic():
