@@ -367,10 +367,15 @@ def cmd_train(args: argparse.Namespace) -> int:
     metrics["steps_per_s"] = round(timed_steps / max(elapsed, 1e-9), 1)
     run.write_metrics(metrics)
     levels = f"{metrics['levels_learned']}/{metrics['levels']} levels learned, " if "levels" in metrics else ""
+    if metrics["final_success"] is not None:
+        final = f"final success {metrics['final_success']}, return {metrics['final_return']}"
+    elif learner.curve:  # evaluated, but a hierarchy whose top level has not begun has no composed agent to score
+        final = "no composed agent yet (its levels are still learning)"
+    else:
+        final = "not evaluated (the budget ended before the first evaluation)"
     print(
-        f"{args.learner} on {args.task}, seed {args.seed}: {levels}final success {metrics['final_success']}, "
-        f"return {metrics['final_return']}, {learner.env_steps} steps, {learner.episodes} episodes, "
-        f"{metrics['steps_per_s']} steps/s -> {out}"
+        f"{args.learner} on {args.task}, seed {args.seed}: {levels}{final}, {learner.env_steps} steps, "
+        f"{learner.episodes} episodes, {metrics['steps_per_s']} steps/s -> {out}"
     )
     return 0
 
