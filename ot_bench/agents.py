@@ -59,7 +59,10 @@ def load_factory(spec: str) -> Callable[..., Any]:
     """``"my_pkg.agents:make_agent"`` or ``"path/to/file.py:make_agent"`` -> the callable it names."""
     module_name, colon, attribute = spec.partition(":")
     if not colon or not module_name or not attribute:
-        raise AgentError(f"invalid --agent {spec!r}: use MODULE:FACTORY, e.g. my_pkg.agents:make_agent")
+        raise AgentError(
+            f"invalid --agent {spec!r}: use MODULE:FACTORY or FILE.py:FACTORY, e.g. my_pkg.agents:make_agent or "
+            "examples/my_agent.py:make_policy"
+        )
     try:
         if module_name.endswith(".py"):
             path = Path(module_name)

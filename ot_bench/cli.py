@@ -114,7 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("task", metavar="TASK", help="WORLD/TASK, e.g. craft/get-gold")
     evaluate.add_argument(
         "--agent", required=True, metavar="MODULE:FACTORY",
-        help="a factory (taking env, seed, task as it likes) returning a policy (act/predict) or a learner (learn)",
+        help="a factory (taking env, seed, task as it likes) returning a policy (act/predict) or a learner (learn): "
+        "MODULE:FACTORY (importable) or FILE.py:FACTORY",
     )  # fmt: skip
     evaluate.add_argument("--name", help="the method's name in the record and the tables (default: the factory's)")
     evaluate.add_argument("--protocol", choices=PROTOCOLS, default="auto", help="policy, learning, or by the agent")

@@ -244,7 +244,7 @@ def test_resume_skips_finished_seeds_and_an_existing_record_is_not_overwritten(t
         (["craft/nope"], "unknown task 'craft/nope'; valid tasks: craft/get-wood"),
         (["craft/get-wood", "--agent", "nomodule:x"], "importing 'nomodule' failed: ModuleNotFoundError"),
         (["craft/get-wood", "--agent", "ot_bench.agents:nope"], "has no callable 'nope'; its callables: "),
-        (["craft/get-wood", "--agent", "noseparator"], "invalid --agent 'noseparator': use MODULE:FACTORY"),
+        (["craft/get-wood", "--agent", "noseparator"], "'noseparator': use MODULE:FACTORY or FILE.py:FACTORY"),
         (["craft/get-wood", "--agent", "ot_bench.agents:"], "use MODULE:FACTORY"),
         (["craft/get-wood", "--agent", "missing/agent.py:make"], "file 'missing/agent.py' does not exist"),
         (["craft/get-wood", "--protocol", "bogus"], "argument --protocol: invalid choice: 'bogus'"),
