@@ -236,8 +236,23 @@ def _curves(methods: Sequence[Method], tasks: Sequence[str], scales: Scales, rep
 # -- the tables -------------------------------------------------------------------------------------
 
 
-def _lacking(method: Method) -> str:
-    return ", ".join(f"{task} ({why})" if why else task for task, why in method.lacks.items()) or "-"
+def lacking(method: Method, tasks: Sequence[str]) -> str:
+    """The tasks of ``tasks`` that ``method`` lacks, with why; a comparison (or world) whose every task it lacks
+    for one reason as that comparison (a learner that does not apply there), so the whole suite's row stays short."""
+    comparisons = {task: name for name, its in task_sets().items() if name != SUITE for task in its}
+    groups: dict[str, list[str]] = {}
+    for task in tasks:
+        groups.setdefault(comparisons.get(task, task.partition("/")[0]), []).append(task)
+    said = []
+    for group, its_tasks in groups.items():
+        missing = [task for task in its_tasks if task in method.lacks]
+        reasons = {method.lacks[task] for task in missing}
+        if len(its_tasks) > 1 and len(missing) == len(its_tasks) and len(reasons) == 1:
+            why = reasons.pop()
+            said.append(f"{group} (all {len(its_tasks)} tasks{', ' + why if why else ''})")
+        else:
+            said += [f"{task} ({method.lacks[task]})" if method.lacks[task] else task for task in missing]
+    return ", ".join(said) or "-"
 
 
 def table(result: Aggregate) -> tables.Table:
@@ -254,7 +269,7 @@ def table(result: Aggregate) -> tables.Table:
         ("mean [95% CI]", lambda m, rank: cell(*m.mean) if m.mean else "-", True),
         ("median [95% CI]", lambda m, rank: cell(*m.median) if m.median else "-", True),
         ("optimality gap [95% CI]", lambda m, rank: cell(*m.gap) if m.gap else "-", True),
-        ("lacks", lambda m, rank: _lacking(m), False),
+        ("lacks", lambda m, rank: lacking(m, result.tasks), False),
     )
     ranked = list(zip(result.methods, [*ranks, *[None] * (len(result.methods) - len(ranks))], strict=True))
     return tables.Table(

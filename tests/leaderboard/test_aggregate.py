@@ -98,6 +98,23 @@ def test_the_text_names_the_metrics_marks_your_rows_and_lists_what_a_method_lack
     assert row.split()[2] == "0.44"  # P(b > a) = 1 - 0.5625; P(b > b) is "-"
 
 
+def test_a_comparison_whose_every_task_a_method_lacks_is_named_as_the_comparison():
+    agents = ["football/easy-11-agents", "football/hard-11-agents"]
+    tasks = ["craft/make-bridge", "craft/get-gold", "stacking/stack-3", "football/easy", "football/hard", *agents]
+    hac = aggregate.Method("hac", board.SHIPPED, lacks=dict.fromkeys([*tasks[:2], *tasks[3:]], ""))
+    assert aggregate.lacking(hac, tasks) == "craft (all 2 tasks), football (all 2 tasks), football-agents (all 2 tasks)"
+    flat = aggregate.Method("flat-dqn", board.SHIPPED, lacks={"stacking/stack-3": "", **dict.fromkeys(agents, "")})
+    assert aggregate.lacking(flat, tasks) == "stacking/stack-3, football-agents (all 2 tasks)"
+    old = aggregate.Method("ours", board.SHIPPED, lacks={"football/easy": "runs of v0 only", "football/hard": ""})
+    assert aggregate.lacking(old, tasks) == "football/easy (runs of v0 only), football/hard"  # two reasons: each task
+    v0 = dict.fromkeys(["football/easy", "football/hard"], "runs of v0 only")
+    older = aggregate.Method("ovi", board.SHIPPED, lacks=v0)
+    assert aggregate.lacking(older, tasks) == "football (all 2 tasks, runs of v0 only)"
+    one = aggregate.Method("x", board.SHIPPED, lacks={"stacking/stack-3": ""})
+    assert aggregate.lacking(one, tasks) == "stacking/stack-3"  # a world of one task keeps its task's name
+    assert aggregate.lacking(aggregate.Method("y", board.SHIPPED), tasks) == "-"
+
+
 def test_runs_of_an_older_version_and_a_scale_that_cannot_be_made_are_lacks_with_their_reason():
     found = [entry for task in aggregate.tasks_of("football") for entry in scale(task, -4.0, 6.0)]
     old = finals("football/easy", "ours", [5.0, 6.0], budget=2_100_000)
