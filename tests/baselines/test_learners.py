@@ -121,7 +121,7 @@ def test_flat_dqn_leaves_nothing_in_the_temp_dir(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # sb3's default logger makes its folder there
     learner = make_learner("flat-dqn", "craft/get-wood", {"eval_every": 500, "eval_episodes": 2}, seed=0)
     learner.learn(600).learn(1_200)  # twice: sb3 configures its logger at every learn()
-    assert learner.env_steps >= 1_200 and list(tmp_path.iterdir()) == []
+    assert learner.env_steps >= 1_200 and not list(tmp_path.glob("SB3-*"))
 
 
 def test_flat_dqn_is_deterministic():

@@ -37,15 +37,15 @@ def test_a_run_directory_records_config_curve_metrics_and_a_checkpoint(tmp_path,
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["env_steps"] >= 3000 and metrics["levels"] == 2 and "wall_clock_s" in metrics
     assert (out / "checkpoint" / "state.json").exists() and (out / "checkpoint" / "tensors.pt").exists()
-    out = capsys.readouterr().out
-    assert "ours on craft/make-stick, seed 0: 0/2 levels learned, no composed agent yet" in out
+    printed = capsys.readouterr().out
+    assert "ours on craft/make-stick, seed 0: 0/2 levels learned, no composed agent yet" in printed
 
 
 def test_a_run_that_ends_before_its_first_evaluation_says_so(tmp_path, capsys):
     argv = ["train", "craft/get-wood", "--learner", "flat-dqn", "--budget", "500", "--out", str(tmp_path / "run")]
     assert main(argv) == 0  # flat-dqn evaluates every 5,000 steps
-    out = capsys.readouterr().out
-    assert "not evaluated (the budget ended before the first evaluation)" in out and "None" not in out
+    printed = capsys.readouterr().out
+    assert "not evaluated (the budget ended before the first evaluation)" in printed and "None" not in printed
 
 
 def test_resume_continues_to_the_uninterrupted_curve(tmp_path, config_file):
