@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from ot_bench.io import atomic_directory, write_json
+from ot_bench.io import atomic_directory, restore_directory, write_json
 
 STATE, TENSORS = "state.json", "tensors.pt"
 
@@ -37,6 +37,7 @@ def write(path: str | Path, state: dict[str, Any]) -> None:
 def read(path: str | Path) -> dict[str, Any]:
     """The state :func:`write` wrote into ``path``."""
     path = Path(path)
+    restore_directory(path)  # a write killed halfway leaves the checkpoint before it
     if not (path / STATE).exists() and (path / "learner.json").exists():
         raise ValueError(
             f"{path} holds a checkpoint of an older ot-bench (learner.json, before {STATE} and {TENSORS}): "

@@ -17,7 +17,7 @@ from gymnasium.envs.registration import load_env_creator
 from . import __version__, records
 from .agents import PROTOCOLS
 from .data import load_toml
-from .io import atomic_write, safe_filename, write_json
+from .io import atomic_write, restore_directory, safe_filename, write_json
 from .learners import learner_class, learner_names
 from .registry import UnknownNameError, World, make, resolve, worlds
 from .regression import TESTS
@@ -326,6 +326,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     recorded = learner.recorded_config() if hasattr(learner, "recorded_config") else learner.config  # a user's own
     run = RunDirectory.create(out, {**config, "hyperparameters": recorded}, resume=args.resume)
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
+    if args.resume:
+        restore_directory(run.checkpoint)  # a run killed while writing its checkpoint resumes from the one before
     if args.resume and run.checkpoint.exists():
         learner = cls.load(run.checkpoint)
         kept = run.timing()

@@ -35,7 +35,9 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     staging = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}."))
     try:
         yield staging
-        retired = path.with_name(f".{path.name}.old")
+        retired = _retired(path)
+        restore_directory(path)  # a process killed between the two renames below left only the retired copy
+        shutil.rmtree(retired, ignore_errors=True)  # one killed while removing it left it behind
         if path.exists():
             os.replace(path, retired)
         os.replace(staging, path)
@@ -43,6 +45,18 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
+
+
+def _retired(path: Path) -> Path:
+    return path.with_name(f".{path.name}.old")
+
+
+def restore_directory(path: str | os.PathLike) -> None:
+    """Put back the copy :func:`atomic_directory` had moved aside, if a process was killed before the new one
+    took its place: the folder is then as it was before that write."""
+    path = Path(path)
+    if not path.exists() and _retired(path).is_dir():
+        os.replace(_retired(path), path)
 
 
 def safe_filename(name: str) -> str:

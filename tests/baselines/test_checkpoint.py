@@ -59,6 +59,18 @@ def test_an_optimizer_goes_on_exactly_as_it_would_have(tmp_path, fused):
     assert torch.equal(model.weight, copy.weight)
 
 
+def test_a_write_killed_between_its_renames_or_before_its_cleanup_leaves_a_checkpoint_to_go_on_from(tmp_path):
+    path, retired = tmp_path / "ck", tmp_path / ".ck.old"
+    checkpoint.write(path, {"step": 1})
+    path.rename(retired)  # killed after moving the old copy aside, before the new one took its place
+    assert checkpoint.read(path) == {"step": 1} and not retired.exists()
+    checkpoint.write(path, {"step": 2})
+    (retired / "state.json").parent.mkdir()
+    (retired / "state.json").write_text("{}")  # killed while removing the retired copy: it is left behind
+    checkpoint.write(path, {"step": 3})
+    assert checkpoint.read(path) == {"step": 3} and not retired.exists()
+
+
 def test_a_folder_without_a_checkpoint_or_with_an_old_one_is_refused(tmp_path):
     with pytest.raises(FileNotFoundError, match="holds no checkpoint"):
         checkpoint.read(tmp_path)
