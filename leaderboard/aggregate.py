@@ -236,13 +236,19 @@ def _curves(methods: Sequence[Method], tasks: Sequence[str], scales: Scales, rep
 # -- the tables -------------------------------------------------------------------------------------
 
 
-def lacking(method: Method, tasks: Sequence[str]) -> str:
-    """The tasks of ``tasks`` that ``method`` lacks, with why; a comparison (or world) whose every task it lacks
-    for one reason as that comparison (a learner that does not apply there), so the whole suite's row stays short."""
+def comparison_groups(tasks: Sequence[str]) -> dict[str, list[str]]:
+    """``tasks`` by the comparison each belongs to (else its world), in order."""
     comparisons = {task: name for name, its in task_sets().items() if name != SUITE for task in its}
     groups: dict[str, list[str]] = {}
     for task in tasks:
         groups.setdefault(comparisons.get(task, task.partition("/")[0]), []).append(task)
+    return groups
+
+
+def lacking(method: Method, groups: dict[str, list[str]]) -> str:
+    """The tasks of ``groups`` (:func:`comparison_groups`) that ``method`` lacks, with why; a comparison whose every
+    task it lacks for one reason as that comparison (a learner that does not apply there), so the whole suite's
+    row stays short."""
     said = []
     for group, its_tasks in groups.items():
         missing = [task for task in its_tasks if task in method.lacks]
@@ -260,6 +266,7 @@ def table(result: Aggregate) -> tables.Table:
     the tasks it lacks."""
     cell = board.format_interval
     ranks = board._ranks([(method.iqm[0], math.nan) for method in result.aggregated])
+    groups = comparison_groups(result.tasks)  # once: it reads the comparisons' data file
     columns = (
         ("rank", lambda m, rank: str(rank) if rank else "-", True),
         ("method", lambda m, rank: m.method, False),
@@ -269,7 +276,7 @@ def table(result: Aggregate) -> tables.Table:
         ("mean [95% CI]", lambda m, rank: cell(*m.mean) if m.mean else "-", True),
         ("median [95% CI]", lambda m, rank: cell(*m.median) if m.median else "-", True),
         ("optimality gap [95% CI]", lambda m, rank: cell(*m.gap) if m.gap else "-", True),
-        ("lacks", lambda m, rank: lacking(m, result.tasks), False),
+        ("lacks", lambda m, rank: lacking(m, groups), False),
     )
     ranked = list(zip(result.methods, [*ranks, *[None] * (len(result.methods) - len(ranks))], strict=True))
     return tables.Table(

@@ -328,9 +328,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume:
         restore_directory(run.checkpoint)  # a run killed while writing its checkpoint resumes from the one before
-    if args.resume and run.checkpoint.exists():
-        learner = cls.load(run.checkpoint)
-        kept = run.timing()
+        if run.checkpoint.exists():
+            learner = cls.load(run.checkpoint)
+            kept = run.timing()
     bar = tqdm(total=args.budget, initial=min(learner.env_steps, args.budget), unit="step", dynamic_ncols=True)
     started = time.perf_counter()
     steps_before = learner.env_steps

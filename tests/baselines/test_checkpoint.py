@@ -65,7 +65,7 @@ def test_a_write_killed_between_its_renames_or_before_its_cleanup_leaves_a_check
     path.rename(retired)  # killed after moving the old copy aside, before the new one took its place
     assert checkpoint.read(path) == {"step": 1} and not retired.exists()
     checkpoint.write(path, {"step": 2})
-    (retired / "state.json").parent.mkdir()
+    retired.mkdir()
     (retired / "state.json").write_text("{}")  # killed while removing the retired copy: it is left behind
     checkpoint.write(path, {"step": 3})
     assert checkpoint.read(path) == {"step": 3} and not retired.exists()

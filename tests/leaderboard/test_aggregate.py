@@ -101,18 +101,20 @@ def test_the_text_names_the_metrics_marks_your_rows_and_lists_what_a_method_lack
 def test_a_comparison_whose_every_task_a_method_lacks_is_named_as_the_comparison():
     agents = ["football/easy-11-agents", "football/hard-11-agents"]
     tasks = ["craft/make-bridge", "craft/get-gold", "stacking/stack-3", "football/easy", "football/hard", *agents]
+    groups = aggregate.comparison_groups(tasks)
     hac = aggregate.Method("hac", board.SHIPPED, lacks=dict.fromkeys([*tasks[:2], *tasks[3:]], ""))
-    assert aggregate.lacking(hac, tasks) == "craft (all 2 tasks), football (all 2 tasks), football-agents (all 2 tasks)"
+    expected = "craft (all 2 tasks), football (all 2 tasks), football-agents (all 2 tasks)"
+    assert aggregate.lacking(hac, groups) == expected
     flat = aggregate.Method("flat-dqn", board.SHIPPED, lacks={"stacking/stack-3": "", **dict.fromkeys(agents, "")})
-    assert aggregate.lacking(flat, tasks) == "stacking/stack-3, football-agents (all 2 tasks)"
+    assert aggregate.lacking(flat, groups) == "stacking/stack-3, football-agents (all 2 tasks)"
     old = aggregate.Method("ours", board.SHIPPED, lacks={"football/easy": "runs of v0 only", "football/hard": ""})
-    assert aggregate.lacking(old, tasks) == "football/easy (runs of v0 only), football/hard"  # two reasons: each task
+    assert aggregate.lacking(old, groups) == "football/easy (runs of v0 only), football/hard"  # two reasons: each task
     v0 = dict.fromkeys(["football/easy", "football/hard"], "runs of v0 only")
     older = aggregate.Method("ovi", board.SHIPPED, lacks=v0)
-    assert aggregate.lacking(older, tasks) == "football (all 2 tasks, runs of v0 only)"
+    assert aggregate.lacking(older, groups) == "football (all 2 tasks, runs of v0 only)"
     one = aggregate.Method("x", board.SHIPPED, lacks={"stacking/stack-3": ""})
-    assert aggregate.lacking(one, tasks) == "stacking/stack-3"  # a world of one task keeps its task's name
-    assert aggregate.lacking(aggregate.Method("y", board.SHIPPED), tasks) == "-"
+    assert aggregate.lacking(one, groups) == "stacking/stack-3"  # a world of one task keeps its task's name
+    assert aggregate.lacking(aggregate.Method("y", board.SHIPPED), groups) == "-"
 
 
 def test_runs_of_an_older_version_and_a_scale_that_cannot_be_made_are_lacks_with_their_reason():
