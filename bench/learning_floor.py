@@ -9,9 +9,10 @@ that its replay memory holds real transitions), then times its update on that me
 
 - **ours** (the SMDP DQN of every hierarchical level): for the level with the fullest memory, one learning
   phase (``gradient_steps`` steps on a batch of ``batch_size``, every ``learn_every`` environment steps)
-  and its parts: the batch's sample, one forward pass, Adam.  It also times the first layer's product
-  on a sampled batch, dense (``addmm``) against sparse (``embedding_bag`` over the nonzero inputs, the
-  weight gradient by ``index_add_``): Craft's inputs are mostly zeros.
+  and its parts: the batch's sample, one forward pass, Adam; then the matrix products of a gradient step
+  alone, whose cap no dense float32 learner at that replay ratio can pass here.  It also times the first
+  layer's product on a sampled batch, dense (``addmm``) against sparse (``embedding_bag`` over the nonzero
+  inputs, the weight gradient by ``index_add_``): Craft's inputs are mostly zeros.
 - **hac**: one DDPG step (critic and actor, soft target updates) at the config's batch, and how many
   such steps the config takes per environment step (``gradient_steps`` per level per episode, over the
   run's episodes and steps).
@@ -27,6 +28,7 @@ import argparse
 import os
 import time
 from collections.abc import Callable
+from functools import partial
 
 import torch
 import torch.nn.functional as F
@@ -45,6 +47,21 @@ def timed(call: Callable[[], object], repeats: int) -> float:
     for _ in range(repeats):
         call()
     return (time.perf_counter() - start) / repeats * 1e6
+
+
+def products(layers: list[tuple[torch.Tensor, torch.Tensor]], inputs: torch.Tensor, repeats: int) -> float:
+    """Microseconds of the bare matrix products of one DQN gradient step on ``inputs``: three forward passes
+    (the online network on the batch and on the next states, the target on the next states), each layer's weight
+    gradient and, above the first, its input gradient; none of the elementwise work, sampling or Adam."""
+    outputs = activations(layers, inputs)
+    total = 0.0
+    for i, (weight, bias) in enumerate(layers):
+        below, upstream = outputs[i], torch.randn(len(inputs), weight.shape[0])
+        total += 3 * timed(partial(torch.addmm, bias, below, weight.T), repeats)
+        total += timed(partial(torch.mm, upstream.T, below), repeats)
+        if i:
+            total += timed(partial(torch.mm, upstream, weight), repeats)
+    return total
 
 
 def smdp_dqn_floor(steps: int, repeats: int) -> None:
@@ -66,6 +83,12 @@ def smdp_dqn_floor(steps: int, repeats: int) -> None:
     print(f"  one learning phase {phase:,.0f} us: sample {sample:.0f}, one forward pass {forward:.0f} (three a step), "
           f"Adam {adam:.0f}, the backward pass and the rest {rest:.0f}")  # fmt: skip
     print(f"  learning per environment step {per_step:.0f} us: a cap of {1e6 / per_step:,.0f} steps/s")
+    bare = products(agent.layers, batch[0], repeats)
+    bare_cap = c.learn_every / (c.gradient_steps * bare) * 1e6
+    print(
+        f"  the matrix products of a gradient step alone (three forward passes, the weight and input gradients) "
+        f"{bare:.0f} us: a cap of {bare_cap:,.0f} steps/s for any dense float32 learner at this replay ratio"
+    )
 
     inputs = batch[0].contiguous()
     weight, bias = agent.layers[0]
