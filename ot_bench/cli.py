@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -17,7 +19,7 @@ from gymnasium.envs.registration import load_env_creator
 from . import __version__, records
 from .agents import PROTOCOLS
 from .data import load_toml
-from .io import atomic_write, restore_directory, safe_filename, write_json
+from .io import atomic_write, remove_staging, restore_directory, safe_filename, write_json
 from .learners import learner_class, learner_names
 from .registry import UnknownNameError, World, make, resolve, worlds
 from .regression import TESTS
@@ -328,6 +330,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     kept = {"wall_clock_s": 0.0, "timed_steps": 0}  # the time the checkpoint's steps cost earlier
     if args.resume:
         restore_directory(run.checkpoint)  # a run killed while writing its checkpoint resumes from the one before
+        remove_staging(run.checkpoint)  # and the half-written one goes
         if run.checkpoint.exists():
             learner = cls.load(run.checkpoint)
             kept = run.timing()
@@ -635,7 +638,33 @@ def _save_gif(frames: list[np.ndarray], path: Path, fps: int) -> None:
         images[0].save(f, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
+class Terminated(SystemExit):
+    """SIGTERM, raised where the program is, so that what it was writing is cleaned up as after Ctrl-C (a half-written
+    checkpoint removed, a sweep's runs stopped) instead of the process vanishing mid-write."""
+
+    def __init__(self) -> None:
+        super().__init__(128 + signal.SIGTERM)
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    if threading.current_thread() is not threading.main_thread():  # signal handlers belong to the main thread
+        return _main(argv)
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        return _main(argv)
+    except Terminated:
+        print("ot-bench: terminated; an unfinished run resumes from its last checkpoint (train: --resume; sweep "
+              "and reproduce: the same command again)", file=sys.stderr)  # fmt: skip
+        return 128 + signal.SIGTERM
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args, unknown = parser.parse_known_args(argv)

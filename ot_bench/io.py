@@ -44,6 +44,7 @@ def atomic_directory(path: str | os.PathLike) -> Iterator[Path]:
         shutil.rmtree(retired, ignore_errors=True)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
+        restore_directory(path)  # stopped between the two renames: the folder as it was
         raise
 
 
@@ -57,6 +58,16 @@ def restore_directory(path: str | os.PathLike) -> None:
     path = Path(path)
     if not path.exists() and _retired(path).is_dir():
         os.replace(_retired(path), path)
+
+
+def remove_staging(path: str | os.PathLike) -> None:
+    """Remove the half-filled folders that :func:`atomic_directory` writes of ``path`` and a killed process left
+    beside it (a replay memory's checkpoint can hold hundreds of MB).  Only for the process that owns ``path``: a
+    staging folder may be another writer's, still filling."""
+    path = Path(path)
+    for staging in path.parent.glob(f".{path.name}.*"):
+        if staging != _retired(path) and staging.is_dir():
+            shutil.rmtree(staging, ignore_errors=True)
 
 
 def safe_filename(name: str) -> str:

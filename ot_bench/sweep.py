@@ -17,10 +17,13 @@ import json
 import os
 import subprocess
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
+from subprocess import PIPE
 
 from .io import atomic_write
 from .learners import ENVIRONMENT as LEARNERS_ENVIRONMENT
@@ -72,7 +75,7 @@ class Cell:
 @dataclass(frozen=True)
 class Result:
     cell: Cell
-    status: str  # "skipped" (already done), "trained", or "failed"
+    status: str  # "skipped" (already done), "trained", "failed", or "stopped" (with the sweep)
     message: str = ""  # the last line of the run's output, or of its error output (all of it in ERROR_LOG)
 
 
@@ -104,15 +107,55 @@ def grid(
     return cells, left_out
 
 
-def run_cell(cell: Cell) -> Result:
-    """Train one cell in its own process (one thread), unless it is done."""
+class Processes:
+    """The train processes of a sweep's cells, so that a stopped sweep stops them (they would go on training
+    without it) and starts no more."""
+
+    def __init__(self) -> None:
+        self.running: set[subprocess.Popen] = set()
+        self.stopped = False
+        self.lock = threading.Lock()
+
+    def run(self, command: list[str], environment: dict[str, str]) -> subprocess.CompletedProcess | None:
+        """``command``'s outcome, its output captured; None if the sweep was stopped before or while it ran."""
+        with self.lock:
+            if self.stopped:
+                return None
+            process = subprocess.Popen(command, env=environment, stdout=PIPE, stderr=PIPE, text=True)
+            self.running.add(process)
+        try:
+            stdout, stderr = process.communicate()
+        finally:
+            with self.lock:
+                self.running.discard(process)
+        return None if self.stopped else subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
+
+    def stop(self, grace: float = 30.0) -> None:
+        """SIGTERM to every running cell (each cleans up what it was writing), SIGKILL to one still running after
+        ``grace`` seconds."""
+        with self.lock:
+            self.stopped = True
+            running = list(self.running)
+        for process in running:
+            process.terminate()
+        for process in running:
+            try:
+                process.wait(grace)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+
+def run_cell(cell: Cell, processes: Processes | None = None) -> Result:
+    """Train one cell in its own process (one thread), unless it is done; ``processes``: the sweep's."""
     if cell.state() == "done":
         return Result(cell, "skipped", "finished already")
     environment = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "TQDM_DISABLE": "1"}
     if cell.learner_spec is not None:  # registered in the sweep's process: the cell's must be told of it
         told = [environment.get(LEARNERS_ENVIRONMENT, ""), f"{cell.learner}={cell.learner_spec}"]
         environment[LEARNERS_ENVIRONMENT] = ",".join(filter(None, told))
-    finished = subprocess.run(cell.command(), env=environment, capture_output=True, text=True)
+    finished = (processes or Processes()).run(cell.command(), environment)
+    if finished is None:
+        return Result(cell, "stopped", "the sweep was stopped; the same sweep resumes it")
     log = cell.out / ERROR_LOG
     if finished.returncode == 0:
         log.unlink(missing_ok=True)  # an earlier attempt's
@@ -136,11 +179,16 @@ def sweep(
         raise ValueError(f"unknown backend {backend!r}; valid backends: {', '.join(BACKENDS)}")
     if backend == "ray":
         return _ray_sweep(cells, address, on_result)
-    results = []
+    results, processes = [], Processes()
     with ThreadPoolExecutor(jobs or os.cpu_count() or 1) as pool:  # threads, each waiting on its train process
-        for result in pool.map(run_cell, cells):
-            on_result(result)
-            results.append(result)
+        try:
+            for result in pool.map(partial(run_cell, processes=processes), cells):
+                on_result(result)
+                results.append(result)
+        except BaseException:  # Ctrl-C, SIGTERM (ot-bench's handler raises), a failing on_result: the runs stop too
+            pool.shutdown(wait=False, cancel_futures=True)
+            processes.stop()
+            raise
     return results
 
 

@@ -1,6 +1,11 @@
 """`ot-bench sweep`: a grid of run directories, finished runs skipped, interrupted or shorter ones resumed."""
 
 import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
 
 import pytest
 
@@ -107,3 +112,48 @@ def test_the_ray_backend_runs_the_same_grid(tmp_path, config):
     results = sweep(cells, backend="ray")
     assert [(r.cell.seed, r.status) for r in results] == [(0, "trained"), (1, "trained")]
     assert [r.status for r in sweep(cells, backend="ray")] == ["skipped", "skipped"]
+
+
+def _processes_naming(path) -> dict[int, str]:
+    """The processes on this machine whose command line names ``path`` (Linux: /proc), by pid."""
+    found = {}
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            text = cmdline.read_bytes().replace(b"\0", b" ").decode()
+        except OSError:  # gone meanwhile
+            continue
+        if str(path) in text:
+            found[int(cmdline.parent.name)] = text
+    return found
+
+
+def test_a_terminated_sweep_stops_its_runs_and_leaves_them_to_resume(tmp_path, config):
+    argv = ["ot-bench", "sweep", "--tasks", "craft/get-wood", "--learners", "ours", "--seeds", "0", "1"]
+    argv += ["--budget", "1000000", "--config", str(config), "--out", str(tmp_path / "runs"), "--jobs", "2"]
+    sweep_process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    curves = [tmp_path / "runs" / "craft-get-wood" / "ours" / f"seed{seed}" / "curve.csv" for seed in (0, 1)]
+    try:
+        deadline = time.monotonic() + 120
+        while not all(curve.exists() for curve in curves) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert all(curve.exists() for curve in curves), "the sweep's runs did not start"
+        sweep_process.terminate()
+        _, err = sweep_process.communicate(timeout=60)
+        assert sweep_process.returncode == 143 and "ot-bench: terminated" in err
+        assert _processes_naming(tmp_path / "runs") == {}  # its train processes went with it
+    finally:
+        for pid in _processes_naming(tmp_path / "runs"):  # a failed test leaves nothing training
+            os.kill(pid, signal.SIGKILL)
+    for curve in curves:  # each run stopped cleanly: no half-written checkpoint beside it, resumable
+        assert not [p.name for p in curve.parent.iterdir() if p.name.startswith(".")]
+        assert Cell("craft/get-wood", "ours", 0, 2000, curve.parent, config).state() == "resume"
+
+
+def test_a_resumed_run_removes_the_checkpoint_a_killed_write_left_half_done(tmp_path, config):
+    cell = Cell("craft/get-wood", "ours", 0, 1000, tmp_path / "run", config)
+    assert run_cell(cell).status == "trained"
+    staging = tmp_path / "run" / ".checkpoint.k1ll3d"  # as atomic_directory names it; SIGKILL leaves it
+    staging.mkdir()
+    (staging / "tensors.pt").write_bytes(b"half")
+    assert run_cell(Cell("craft/get-wood", "ours", 0, 2000, tmp_path / "run", config)).status == "trained"
+    assert not staging.exists() and (tmp_path / "run" / "checkpoint" / "tensors.pt").exists()
