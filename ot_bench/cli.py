@@ -638,12 +638,15 @@ def _save_gif(frames: list[np.ndarray], path: Path, fps: int) -> None:
         images[0].save(f, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
 
 
+TERMINATED = 128 + signal.SIGTERM  # the exit code of a program SIGTERM stopped, as the shell reports it
+
+
 class Terminated(SystemExit):
     """SIGTERM, raised where the program is, so that what it was writing is cleaned up as after Ctrl-C (a half-written
     checkpoint removed, a sweep's runs stopped) instead of the process vanishing mid-write."""
 
     def __init__(self) -> None:
-        super().__init__(128 + signal.SIGTERM)
+        super().__init__(TERMINATED)
 
 
 def _raise_terminated(signum: int, frame: object) -> None:
@@ -659,7 +662,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated:
         print("ot-bench: terminated; an unfinished run resumes from its last checkpoint (train: --resume; sweep "
               "and reproduce: the same command again)", file=sys.stderr)  # fmt: skip
-        return 128 + signal.SIGTERM
+        return TERMINATED
     finally:
         signal.signal(signal.SIGTERM, previous)
 
